@@ -1,0 +1,1 @@
+"""neurojax: Loihi 2 bit-exact spiking networks in JAX."""

@@ -1,0 +1,35 @@
+"""The `neurojax` command: thin subcommands over the library's builders and runners."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# name -> (module, help). Each module defines `add_arguments(parser)` and `main(args) -> int`;
+# modules are imported lazily so `neurojax --help` stays fast and one broken extra never blocks another.
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "verify-lava": ("neurojax.commands.verify_lava", "check neurojax against Lava trace files"),
+}
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="neurojax", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module, help_) in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=help_)
+        p.set_defaults(_module=module)
+        importlib.import_module(module).add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return int(importlib.import_module(args._module).main(args) or 0)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"neurojax {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

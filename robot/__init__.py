@@ -1,0 +1,1 @@
+"""Robot-side world: socketboard scene, camera, arm and controller."""

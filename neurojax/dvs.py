@@ -133,11 +133,12 @@ def step(params: DVSParams, state: DVSState, key: jax.Array,
 
 
 def frame_bin(render: Callable, params: DVSParams, state: DVSState, key: jax.Array,
-              poses) -> tuple[DVSState, jax.Array, jax.Array]:
+              poses, unroll: bool | int = True) -> tuple[DVSState, jax.Array, jax.Array]:
     """Render each sub-sample pose with `render(pose) -> f32[H, W]` and sense one bin, like `step`.
 
     Rendering happens inside the scan, so only one sub-sample frame per trial is live at a time.
-    `poses` is any pytree with a leading [n_sub] axis (e.g. robot.camera.Pose).
+    `poses` is any pytree with a leading [n_sub] axis (e.g. robot.camera.Pose). The scan is unrolled
+    by default: XLA:CPU runs a render inside a while loop ~4x slower than unrolled.
     """
     n_sub = jax.tree_util.tree_leaves(poses)[0].shape[0]
     dt = params.bin_s / n_sub
@@ -147,6 +148,7 @@ def frame_bin(render: Callable, params: DVSParams, state: DVSState, key: jax.Arr
         s, n = _substep(params, s, render(pose), dt)
         return (s, c + n), None
 
-    (state, counts), _ = jax.lax.scan(body, (state, jnp.zeros(state.ref.shape, jnp.int32)), poses)
+    (state, counts), _ = jax.lax.scan(body, (state, jnp.zeros(state.ref.shape, jnp.int32)), poses,
+                                      unroll=unroll)
     counts, spikes = _finish(params, key, counts)
     return state, counts, spikes

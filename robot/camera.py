@@ -1,0 +1,208 @@
+"""Pinhole eye-in-hand camera that renders the procedural socketboard as log intensity.
+
+Defaults model the paper's DVXplorer Micro: 640x480 pixels of 9 um pitch behind a 5.76 mm lens, so
+the focal length is 640 px and the horizontal field of view 2*atan(0.5) = 53.1 deg. At the home pose
+(100 mm above the board centre, looking straight down) the view covers 100 x 75 mm of the 110 x 85 mm
+board: the board fills the view with a 5 mm margin, as in the paper's "socketboard fits perfectly into
+the FoV". Camera frame: x = image right, y = image down, z = optical axis; at home the camera x axis
+is world +x and camera y is world -y, so world +y is image up. World units are metres.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from functools import partial
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from neurojax import config as nconfig
+from neurojax import dvs
+from neurojax.config import rng
+from robot import socketboard
+from robot.socketboard import Board, SceneConfig
+
+_EPS_I = 1e-3  # intensity floor before the log, so log intensity stays finite
+
+
+@dataclasses.dataclass(frozen=True)
+class OccluderConfig:
+    """An image-space box (fractions of width/height) of fixed intensity, e.g. the peg tip in view."""
+    x0: float = dataclasses.field(default=0.0, metadata=rng(0.0, 1.0))
+    y0: float = dataclasses.field(default=0.0, metadata=rng(0.0, 1.0))
+    x1: float = dataclasses.field(default=0.0, metadata=rng(0.0, 1.0))
+    y1: float = dataclasses.field(default=0.0, metadata=rng(0.0, 1.0))
+    intensity: float = dataclasses.field(default=0.05, metadata=rng(0.0, 100.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class CameraConfig:
+    """Sensor size, focal length (pixels), home height above the board and off-board background."""
+    width: int = dataclasses.field(default=640, metadata=rng(8, 4096))
+    height: int = dataclasses.field(default=480, metadata=rng(8, 4096))
+    focal_px: float = dataclasses.field(default=640.0, metadata=rng(1.0, 1e5))
+    home_height_mm: float = dataclasses.field(default=100.0, metadata=rng(1.0, 5000.0))
+    background: float = dataclasses.field(default=0.02, metadata=rng(0.0, 100.0))
+    occluders: tuple[OccluderConfig, ...] = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class TremorConfig:
+    """Camera micro-vibration imitating ocular micro-tremor (paper: bullet vibrator, ~100 Hz)."""
+    amplitude_mm: float = dataclasses.field(default=0.2, metadata=rng(0.0, 10.0))
+    freq_hz: float = dataclasses.field(default=100.0, metadata=rng(0.0, 10000.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class RigConfig:
+    """Everything in configs/scene.toml: scene, camera, tremor and DVS sensor."""
+    scene: SceneConfig = dataclasses.field(default_factory=SceneConfig)
+    camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
+    tremor: TremorConfig = dataclasses.field(default_factory=TremorConfig)
+    dvs: dvs.DVSConfig = dataclasses.field(default_factory=dvs.DVSConfig)
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Camera:
+    """Pinhole intrinsics (pixels) and image-space occluders; sensor size is static."""
+    fx: jax.Array          # f32[]
+    fy: jax.Array          # f32[]
+    cx: jax.Array          # f32[] principal point, pixels from the left edge
+    cy: jax.Array          # f32[] principal point, pixels from the top edge
+    background: jax.Array  # f32[] intensity of rays that miss the z=0 plane
+    occ_box: jax.Array     # f32[O, 4] occluder boxes x0, y0, x1, y1 in pixels
+    occ_level: jax.Array   # f32[O] occluder intensity
+    width: int = dataclasses.field(metadata=dict(static=True))
+    height: int = dataclasses.field(metadata=dict(static=True))
+
+
+class Pose(NamedTuple):
+    """Camera pose in the world frame; add leading axes for sub-samples or trials."""
+    pos: jax.Array  # f32[3] optical centre, metres
+    rot: jax.Array  # f32[3, 3] columns = camera x, y, z axes in world coordinates
+
+
+class Tremor(NamedTuple):
+    """Micro-vibration of one trial: translation in the camera's xy plane."""
+    amp: jax.Array    # f32[] amplitude, metres
+    freq: jax.Array   # f32[] Hz
+    phase: jax.Array  # f32[2] phase of the x and y components, radians
+
+
+def load_rig(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()) -> RigConfig:
+    """Load configs/scene.toml (or `path`) into a validated `RigConfig`."""
+    path = Path(path) if path else nconfig.config_dir() / "scene.toml"
+    cfg = nconfig.load(path, RigConfig, overrides)
+    socketboard.make_board(cfg.scene)  # raises on a bad socket layout before anything is traced
+    return cfg
+
+
+def make_camera(cfg: CameraConfig) -> Camera:
+    """Build the camera's arrays from its config."""
+    w, h = cfg.width, cfg.height
+    box = np.array([[o.x0 * w, o.y0 * h, o.x1 * w, o.y1 * h] for o in cfg.occluders]).reshape(-1, 4)
+    f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
+    return Camera(fx=f32(cfg.focal_px), fy=f32(cfg.focal_px), cx=f32(w / 2), cy=f32(h / 2),
+                  background=f32(cfg.background), occ_box=f32(box),
+                  occ_level=f32([o.intensity for o in cfg.occluders]), width=w, height=h)
+
+
+def look_down(pos: jax.Array) -> Pose:
+    """Pose at `pos` (metres) looking straight down with world +y as image up."""
+    return Pose(jnp.asarray(pos, jnp.float32), jnp.diag(jnp.array([1.0, -1.0, -1.0], jnp.float32)))
+
+
+def home_pose(cfg: RigConfig) -> Pose:
+    """The home pose: `home_height_mm` above the board centre, looking down."""
+    b = cfg.scene.board
+    return look_down(jnp.array([b.x_mm, b.y_mm, cfg.camera.home_height_mm]) * 1e-3)
+
+
+def make_tremor(cfg: TremorConfig, key: jax.Array) -> Tremor:
+    """A trial's tremor with random phases drawn from `key`."""
+    return Tremor(jnp.float32(cfg.amplitude_mm * 1e-3), jnp.float32(cfg.freq_hz),
+                  jax.random.uniform(key, (2,), jnp.float32, 0.0, 2 * math.pi))
+
+
+def tremor_poses(base: Pose, tremor: Tremor, t: jax.Array) -> Pose:
+    """Poses of a camera vibrating about `base` at times `t` (f32[n], seconds): Pose with [n] axis."""
+    w = 2 * math.pi * tremor.freq * t[:, None] + tremor.phase
+    off = tremor.amp * jnp.concatenate([jnp.sin(w), jnp.zeros_like(t)[:, None]], axis=1)
+    return Pose(base.pos + off @ base.rot.T, jnp.broadcast_to(base.rot, (t.shape[0], 3, 3)))
+
+
+def bin_times(t0: jax.Array, n_sub: int, bin_s: float) -> jax.Array:
+    """Sub-sample times (s) of the bin that starts at `t0`: f32[n_sub], the last at t0 + bin_s."""
+    return t0 + bin_s * (jnp.arange(n_sub, dtype=jnp.float32) + 1) / n_sub
+
+
+def _rays(cam: Camera, pose: Pose) -> jax.Array:
+    """World ray directions f32[H, W, 3] (camera-frame z component 1) through pixel centres."""
+    u = (jnp.arange(cam.width, dtype=jnp.float32) + 0.5 - cam.cx) / cam.fx
+    v = (jnp.arange(cam.height, dtype=jnp.float32) + 0.5 - cam.cy) / cam.fy
+    r = pose.rot
+    return (r[:, 0] * u[None, :, None] + r[:, 1] * v[:, None, None] + r[:, 2])
+
+
+def render(board: Board, cam: Camera, pose: Pose) -> jax.Array:
+    """Render the board seen from `pose` as log intensity f32[H, W], anti-aliased analytically.
+
+    Each pixel ray meets z=0 at world xy; every primitive's signed distance there (max over its
+    half-planes) divided by the pixel footprint gives its box-filter coverage, and the primitives are
+    painted in order. Rays that miss the plane (looking up or sideways) get `cam.background`.
+    The loops over primitives and half-planes unroll into one elementwise fusion, so no [H, W, P]
+    tensor is materialised.
+    """
+    d = _rays(cam, pose)
+    dz = d[..., 2]
+    pz = pose.pos[2]
+    hit = (dz < -1e-6) & (pz > 0)
+    t = jnp.where(hit, pz / jnp.where(hit, -dz, 1.0), 0.0)
+    x = pose.pos[0] + t * d[..., 0]
+    y = pose.pos[1] + t * d[..., 1]
+    norm2 = jnp.sum(d * d, axis=-1)
+    cos = jnp.maximum(-dz, 0.1 * jnp.sqrt(norm2))
+    inv_fp = cam.fx * cos / jnp.maximum(t * norm2, 1e-9)  # pixels per metre on the board
+    shade = jnp.broadcast_to(board.table, x.shape)
+    n, o = board.normals, board.offsets
+    for p in range(n.shape[0]):
+        sd = x * n[p, 0, 0] + y * n[p, 0, 1] - o[p, 0]
+        for k in range(1, n.shape[1]):
+            sd = jnp.maximum(sd, x * n[p, k, 0] + y * n[p, k, 1] - o[p, k])
+        cov = jnp.clip(0.5 - sd * inv_fp, 0.0, 1.0)
+        shade = shade + cov * (board.refl[p] - shade)
+    for g in range(board.glare_amp.shape[0]):
+        r2 = (x - board.glare_xy[g, 0]) ** 2 + (y - board.glare_xy[g, 1]) ** 2
+        shade = shade + board.glare_amp[g] * jnp.exp(-0.5 * r2 / board.glare_sigma[g] ** 2)
+    inten = jnp.where(hit, board.illum * shade, cam.background)
+    px = jnp.arange(cam.width, dtype=jnp.float32)[None, :] + 0.5
+    py = jnp.arange(cam.height, dtype=jnp.float32)[:, None] + 0.5
+    for i in range(cam.occ_level.shape[0]):
+        b = cam.occ_box[i]
+        inside = jnp.minimum(jnp.minimum(px - b[0], b[2] - px), jnp.minimum(py - b[1], b[3] - py))
+        inten = inten + jnp.clip(inside + 0.5, 0.0, 1.0) * (cam.occ_level[i] - inten)
+    return jnp.log(inten + _EPS_I)
+
+
+def project(cam: Camera, pose: Pose, pts: jax.Array) -> jax.Array:
+    """Pixel coordinates f32[N, 2] (x right, y down) of world points `pts` f32[N, 3] (metres)."""
+    pc = (pts - pose.pos) @ pose.rot
+    return jnp.stack([cam.fx * pc[:, 0] / pc[:, 2] + cam.cx, cam.fy * pc[:, 1] / pc[:, 2] + cam.cy], 1)
+
+
+def socket_boxes(cfg: RigConfig, cam: Camera, pose: Pose) -> np.ndarray:
+    """Image bounding boxes (x0, y0, x1, y1 pixels, f64[4, 4]) of each socket's region, `SOCKETS` order."""
+    corners = socketboard.socket_outlines(cfg.scene)
+    pts = np.concatenate([corners.reshape(-1, 2), np.zeros((corners.size // 2, 1))], 1)
+    uv = np.asarray(project(cam, pose, jnp.asarray(pts, jnp.float32))).reshape(corners.shape)
+    return np.concatenate([uv.min(1), uv.max(1)], 1)
+
+
+def frame_bin(board: Board, cam: Camera, params: dvs.DVSParams, state: dvs.DVSState, key: jax.Array,
+              poses: Pose, unroll: bool | int = True) -> tuple[dvs.DVSState, jax.Array, jax.Array]:
+    """Render and sense one 20 ms bin from `poses` (Pose with [n_sub] axis); see `dvs.frame_bin`."""
+    return dvs.frame_bin(partial(render, board, cam), params, state, key, poses, unroll)

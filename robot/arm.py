@@ -1,0 +1,401 @@
+"""Physics environment: the iiwa peg arm over the socketboard, one interface, two backends.
+
+`make_arm(cfg) -> Arm` (host side, raises on bad config), `reset(arm, key) -> ArmState`,
+`step(arm, state, actor_counts, key) -> (ArmState, ArmObs)`: one control step (n_substeps physics
+substeps, 20 ms by default). Backend "native": C MuJoCo on one scratch `MjData` held by the `Arm`
+(states are plain arrays; loop over trials in Python; not thread-safe). Backend "mjx": pure JAX,
+jit/vmap-able (`jax.jit(step)` with `arm` as an argument works: its model-specific parts are
+static or pytree leaves). Both use the same XML and the same state layout, so a state made by one
+backend steps on the other. Paper sections: "Simulated Robot", "Visual Servoing", "Real Robot".
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+from neurojax import config as nconfig
+from neurojax.config import choices
+
+from . import controller as ctl
+from . import iiwa
+from .controller import ControllerConfig
+from .iiwa import (ArmConfig, BoardConfig, CameraConfig, HomeConfig, PhysicsConfig, ToolConfig,
+                   LOCKED_JOINT, N_JOINTS)
+
+VEL_LIMIT = 1e3  # rad/s: faster than this counts as unstable physics (`bad`)
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotConfig:
+    """configs/robot.toml: the whole robot side of a trial."""
+    backend: str = dataclasses.field(default="native", metadata=choices("native", "mjx"))
+    arm: ArmConfig = dataclasses.field(default_factory=ArmConfig)
+    tool: ToolConfig = dataclasses.field(default_factory=ToolConfig)
+    camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
+    board: BoardConfig = dataclasses.field(default_factory=BoardConfig)
+    home: HomeConfig = dataclasses.field(default_factory=HomeConfig)
+    physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+    controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()) -> RobotConfig:
+    """Load configs/robot.toml (or `path`) with dotted `key=value` overrides."""
+    return nconfig.load(path or nconfig.config_dir() / "robot.toml", RobotConfig, overrides)
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmSpec:
+    """What shapes the program (static under jit)."""
+    backend: str
+    n_substeps: int
+    timestep: float      # s, physics
+    control_dt: float    # s, = n_substeps * timestep
+    window: int          # actor spike-count window, control steps
+    nq: int
+    nv: int
+    tip_site: int
+    cam_site: int
+    ft_site: int
+    tip_body: int
+    cam_body: int
+    ft_adr: int          # sensordata address of the 3 force components (torque follows)
+    q_locked: float      # rad, joint 3
+    rim: float           # m, socket rim width
+    plug_half_xy: tuple[float, float]  # m, plug half-size along world x, y
+    ctrl: ControllerConfig
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Arm:
+    """A built arm: spec + models + arrays needed by `reset`/`step`."""
+    spec: ArmSpec = dataclasses.field(metadata=dict(static=True))
+    mj_model: mujoco.MjModel = dataclasses.field(metadata=dict(static=True))
+    mj_data: mujoco.MjData = dataclasses.field(metadata=dict(static=True))  # native scratch
+    mjx_model: object          # mjx.Model for backend "mjx", else None
+    home_q: jax.Array          # f[7] rad
+    R_des: jax.Array           # f[3, 3] tip orientation held by the controller (home)
+    ft_baseline: jax.Array     # f[3] N, world-frame FT force in free space at home
+    board_centre: jax.Array    # f[2] m
+    socket_rects: jax.Array    # f[4, 4] (cx, cy, sx, sy) in SOCKETS order
+    kp: jax.Array              # f[7]
+    kv: jax.Array              # f[7]
+    q_noise: jax.Array         # f[7] rad, reset noise std (0 for joint 3)
+    xml: str = dataclasses.field(default="", metadata=dict(static=True))
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class ArmState:
+    """Per-trial state (numpy arrays on the native backend, jax arrays on MJX)."""
+    qpos: jax.Array            # f[7] rad
+    qvel: jax.Array            # f[7] rad/s
+    qacc_warmstart: jax.Array  # f[7] solver warm start
+    time: jax.Array            # f[] s
+    x_des: jax.Array           # f[3] m, tip target (world)
+    counts: jax.Array          # int32[window, 5] actor spike counts, oldest first
+    contact: jax.Array         # bool[] latched: the peg has touched the board (EB2 CoS)
+    bad: jax.Array             # bool[] latched: physics went NaN/unstable; the trial is over
+
+
+class ArmObs(NamedTuple):
+    """What one control step reports."""
+    cam_pos: jax.Array         # f[n_sub, 3] camera (lens) position, world, at each substep start
+    cam_mat: jax.Array         # f[n_sub, 3, 3] camera rotation (columns: image right, image up, -optical axis)
+    tip_pos: jax.Array         # f[3] plug tip, world, at the last substep
+    ft_force: jax.Array        # f[3] N, FT force in world frame minus the free-space baseline (last substep)
+    contact: jax.Array         # bool[] contact detected during this step (FT z force above threshold)
+    socket: jax.Array          # int32[] socket (SOCKETS order) under the plug if contact, else -1
+    bad: jax.Array             # bool[] physics unstable (latched)
+
+
+# ---------------------------------------------------------------------------------------- build
+def _id(m: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    i = mujoco.mj_name2id(m, kind, name)
+    if i < 0:
+        raise ValueError(f"model has no {kind.name} named {name!r}")
+    return i
+
+
+def _compile(cfg: RobotConfig) -> tuple[str, mujoco.MjModel]:
+    c = cfg.controller
+    for name, v in (("controller.kp", c.kp), ("controller.kv", c.kv)):
+        if len(v) != N_JOINTS:
+            raise ValueError(f"{name} must have {N_JOINTS} values, got {len(v)}")
+    if min(c.kp) <= 0:
+        raise ValueError(f"controller.kp must be > 0 for every joint, got {c.kp}")
+    xml = iiwa.build_xml(cfg.arm, cfg.tool, cfg.camera, cfg.board, cfg.physics, c.kp, c.kv)
+    try:
+        model = mujoco.MjModel.from_xml_string(xml)
+    except ValueError as err:
+        raise ValueError(f"the generated MJCF does not compile: {err}") from None
+    return xml, model
+
+
+def _ik(m: mujoco.MjModel, d: mujoco.MjData, site: int, pos: np.ndarray, R: np.ndarray, q0: np.ndarray,
+        locked: int, iters: int = 300) -> np.ndarray:
+    """Damped-least-squares IK of a site pose over all joints but `locked` (host side)."""
+    q = q0.copy()
+    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    lo, hi = m.jnt_range[:, 0], m.jnt_range[:, 1]
+    for _ in range(iters):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_jacSite(m, d, jp, jr, site)
+        e = np.concatenate([pos - d.site_xpos[site], ctl.rotation_error(d.site_xmat[site].reshape(3, 3), R)])
+        if np.abs(e).max() < 1e-10:
+            break
+        J = np.concatenate([jp, jr])
+        J[:, locked] = 0
+        q = np.clip(q + J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(6), e), lo, hi)
+    return q
+
+
+def solve_home_q(cfg: RobotConfig, model: mujoco.MjModel | None = None) -> np.ndarray:
+    """Home joint angles (rad): camera looking straight down from `home_camera_height`.
+
+    home.aim = "camera": the optical axis passes through the board centre (the board fills the
+    view); "peg": the peg axis passes through the board centre. Joint 3 sits at its locked value.
+    Raises ValueError if the pose is not reachable within 0.1 mm.
+    """
+    if model is None:
+        model = _compile(cfg)[1]
+    d = mujoco.MjData(model)
+    cam = _id(model, mujoco.mjtObj.mjOBJ_SITE, "camera")
+    h = iiwa.home_camera_height(cfg.board, cfg.camera)
+    off = iiwa.camera_offset(cfg.tool, cfg.camera)
+    cx, cy = cfg.board.centre
+    target = np.array([cx, cy + (off if cfg.home.aim == "peg" else 0.0), h])
+    q0 = np.radians([0.0, 45.0, cfg.arm.locked_joint_deg, -90.0, 0.0, 45.0, 0.0])
+    q = _ik(model, d, cam, target, np.eye(3), q0, LOCKED_JOINT)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(model, d)
+    err = np.linalg.norm(d.site_xpos[cam] - target)
+    if err > 1e-4:
+        raise ValueError(f"home pose unreachable: camera target {target} missed by {err:.4f} m "
+                         f"(arm.base_pos = {cfg.arm.base_pos}, camera.home_height = {h:.3f})")
+    return q
+
+
+def make_arm(cfg: RobotConfig) -> Arm:
+    """Build the model for `cfg.backend`, solve the home pose and look up ids. Raises ValueError."""
+    iiwa.check_config(cfg.arm, cfg.tool, cfg.camera, cfg.board, cfg.home)
+    xml, m = _compile(cfg)
+    d = mujoco.MjData(m)
+    obj = mujoco.mjtObj
+    tip = _id(m, obj.mjOBJ_SITE, "tip")
+    cam = _id(m, obj.mjOBJ_SITE, "camera")
+    ft = _id(m, obj.mjOBJ_SITE, "ft")
+    ft_adr = int(m.sensor_adr[_id(m, obj.mjOBJ_SENSOR, "ft_force")])
+    q_home = np.radians(cfg.home.q_deg) if cfg.home.q_deg else solve_home_q(cfg, m)
+    q_locked = math.radians(cfg.arm.locked_joint_deg)
+    if abs(q_home[LOCKED_JOINT] - q_locked) > 1e-9:
+        raise ValueError(f"home.q_deg[2] must equal arm.locked_joint_deg = {cfg.arm.locked_joint_deg}")
+    c = cfg.controller
+    kp, kv = np.array(c.kp, float), np.array(c.kv, float)
+    # free-space FT baseline at home: hold the pose with gravity compensation, qacc ~ 0
+    d.qpos[:] = q_home
+    mujoco.mj_forward(m, d)
+    d.ctrl[:] = ctl.servo_ctrl(kp, kv, q_home, np.zeros(7), d.qfrc_bias.copy(), LOCKED_JOINT, q_locked)
+    mujoco.mj_forward(m, d)
+    R_ft = d.site_xmat[ft].reshape(3, 3)
+    ft_base = R_ft @ d.sensordata[ft_adr:ft_adr + 3]
+    R_des = d.site_xmat[tip].reshape(3, 3).copy()
+    # the plug box: body-frame x half = plug_size[1]/2, y half = plug_size[0]/2; map to world at home
+    half_body = np.array([cfg.tool.plug_size[1] / 2, cfg.tool.plug_size[0] / 2, 0.0])
+    half_world = np.abs(R_des) @ half_body
+    spec = ArmSpec(
+        backend=cfg.backend, n_substeps=cfg.physics.n_substeps, timestep=cfg.physics.timestep,
+        control_dt=cfg.physics.n_substeps * cfg.physics.timestep, window=c.window, nq=m.nq, nv=m.nv,
+        tip_site=tip, cam_site=cam, ft_site=ft, tip_body=int(m.site_bodyid[tip]),
+        cam_body=int(m.site_bodyid[cam]), ft_adr=ft_adr, q_locked=q_locked, rim=cfg.board.rim_width,
+        plug_half_xy=(float(half_world[0]), float(half_world[1])), ctrl=c)
+    mjx_model = None
+    if cfg.backend == "mjx":
+        from mujoco import mjx
+        try:
+            mjx_model = mjx.put_model(m)
+        except NotImplementedError as err:
+            raise ValueError(f"the model uses a feature MJX lacks: {err}") from None
+    noise = np.full(7, math.radians(cfg.home.q_noise_deg))
+    noise[LOCKED_JOINT] = 0.0
+    mujoco.mj_resetData(m, d)
+    return Arm(spec=spec, mj_model=m, mj_data=d, mjx_model=mjx_model, home_q=q_home, R_des=R_des,
+               ft_baseline=ft_base, board_centre=np.array(cfg.board.centre, float),
+               socket_rects=iiwa.socket_rects(cfg.board), kp=kp, kv=kv, q_noise=noise, xml=xml)
+
+
+# ------------------------------------------------------------------------------------ kinematics
+class Kinematics(NamedTuple):
+    """Site poses (world) for one joint vector."""
+    flange_pos: np.ndarray   # f[3]
+    flange_mat: np.ndarray   # f[3, 3]
+    tip_pos: np.ndarray      # f[3]
+    tip_mat: np.ndarray      # f[3, 3]
+    cam_pos: np.ndarray      # f[3]
+    cam_mat: np.ndarray      # f[3, 3]
+
+
+def forward_kinematics(arm: Arm, q) -> Kinematics:
+    """Flange, plug-tip and camera poses (world frame, m) at joint angles q (rad, f[7]); host side."""
+    m = arm.mj_model
+    d = mujoco.MjData(m)
+    d.qpos[:] = np.asarray(q, float)
+    mujoco.mj_kinematics(m, d)
+    fl = _id(m, mujoco.mjtObj.mjOBJ_SITE, "flange")
+    s = arm.spec
+    g = lambda i: (d.site_xpos[i].copy(), d.site_xmat[i].reshape(3, 3).copy())
+    return Kinematics(*g(fl), *g(s.tip_site), *g(s.cam_site))
+
+
+# ------------------------------------------------------------------------------------ reset/step
+def reset(arm: Arm, key) -> ArmState:
+    """A trial's initial state: home pose plus gaussian joint noise (not joint 3), at rest.
+
+    The tip target starts where the noisy pose puts the tip; the orientation target is the nominal
+    home orientation (peg straight down). `key`: jax PRNG key, or numpy Generator (native).
+    """
+    s = arm.spec
+    if s.backend == "mjx":
+        from mujoco import mjx
+        q = jnp.asarray(arm.home_q) + jnp.asarray(arm.q_noise) * jax.random.normal(key, (s.nq,))
+        d = mjx.kinematics(arm.mjx_model, mjx.make_data(arm.mjx_model).replace(qpos=q))
+        x = d.site_xpos[s.tip_site]
+        z = jnp.zeros(s.nv)
+        return ArmState(q, z, z, jnp.zeros(()), x, jnp.zeros((s.window, 5), jnp.int32),
+                        jnp.zeros((), bool), jnp.zeros((), bool))
+    noise = key.normal(size=s.nq) if isinstance(key, np.random.Generator) else np.asarray(jax.random.normal(key, (s.nq,)))
+    q = np.asarray(arm.home_q) + np.asarray(arm.q_noise) * noise
+    x = forward_kinematics(arm, q).tip_pos
+    z = np.zeros(s.nv)
+    return ArmState(q, z, z.copy(), np.zeros(()), x, np.zeros((s.window, 5), np.int32),
+                    np.zeros((), bool), np.zeros((), bool))
+
+
+def step(arm: Arm, state: ArmState, actor_counts, key) -> tuple[ArmState, ArmObs]:
+    """Advance one control step: actor spike counts -> velocity -> servo ctrl -> n_substeps physics.
+
+    Args: actor_counts: int[5] spikes of the actor neurons [-z, -y, +y, +x, -x] in this control
+    step; key: jax PRNG key (or numpy Generator, native only) for the vibration forces.
+    Returns: new state and the observation. A trial whose physics went bad stays frozen with
+    `bad` set; it never raises.
+    """
+    forces = ctl.vibration_forces(key, arm.spec.n_substeps, arm.spec.ctrl.vibration_std)
+    if arm.spec.backend == "mjx":
+        return step_mjx(arm, state, jnp.asarray(actor_counts, jnp.int32), forces)
+    return step_native(arm, state, np.asarray(actor_counts, np.int32), np.asarray(forces, float))
+
+
+def _control(arm: Arm, state: ArmState, counts, q, x, R, jacp, jacr, bias):
+    """Shared control law: returns (ctrl f[7], x_des f[3], counts buffer)."""
+    s = arm.spec
+    buf = ctl.push_counts(state.counts, counts)
+    v = ctl.velocity_command(s.ctrl, buf)
+    x_des = ctl.integrate_target(s.ctrl, state.x_des, v, s.control_dt, arm.board_centre)
+    q_ref, qd_ref = ctl.dls_reference(s.ctrl, q, jacp, jacr, x, R, x_des, arm.R_des, v, s.control_dt, LOCKED_JOINT)
+    bias = bias if s.ctrl.gravity_comp else bias * 0
+    ctrl = ctl.servo_ctrl(arm.kp, arm.kv, q_ref, qd_ref, bias, LOCKED_JOINT, s.q_locked)
+    return ctrl, x_des, buf
+
+
+def _bad_obs(arm: Arm, state: ArmState) -> ArmObs:
+    n = arm.spec.n_substeps
+    nan = np.full(3, np.nan)
+    return ArmObs(np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan), nan, nan.copy(),
+                  np.zeros((), bool), np.array(-1, np.int32), np.ones((), bool))
+
+
+def step_native(arm: Arm, state: ArmState, counts: np.ndarray, forces: np.ndarray) -> tuple[ArmState, ArmObs]:
+    """C MuJoCo control step with explicit vibration forces f[n_sub, 3] (see `step`)."""
+    s, m, d = arm.spec, arm.mj_model, arm.mj_data
+    if bool(state.bad):
+        return state, _bad_obs(arm, state)
+    n = s.n_substeps
+    warn0 = [d.warning[i].number for i in range(len(d.warning))]
+    d.qpos[:] = state.qpos
+    d.qvel[:] = state.qvel
+    d.qacc_warmstart[:] = state.qacc_warmstart
+    d.time = float(state.time)
+    d.xfrc_applied[:] = 0.0
+    d.qfrc_applied[:] = 0.0
+    cam_pos, cam_mat = np.empty((n, 3)), np.empty((n, 3, 3))
+    ft = np.empty((n, 3))
+    ok = bool(np.isfinite(state.qpos).all() and np.isfinite(state.qvel).all())
+    if ok:
+        mujoco.mj_forward(m, d)
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, jacr, s.tip_site)
+        ctrl, x_des, buf = _control(arm, state, counts, d.qpos.copy(), d.site_xpos[s.tip_site].copy(),
+                                    d.site_xmat[s.tip_site].reshape(3, 3).copy(), jacp, jacr, d.qfrc_bias.copy())
+        ok = bool(np.isfinite(ctrl).all())
+    if ok:
+        d.ctrl[:] = ctrl
+        for k in range(n):
+            d.xfrc_applied[s.cam_body, :3] = forces[k]
+            mujoco.mj_step(m, d)
+            cam_pos[k] = d.site_xpos[s.cam_site]
+            cam_mat[k] = d.site_xmat[s.cam_site].reshape(3, 3)
+            ft[k] = d.site_xmat[s.ft_site].reshape(3, 3) @ d.sensordata[s.ft_adr:s.ft_adr + 3]
+        warned = any(d.warning[i].number > warn0[i] for i in range(len(d.warning)))
+        ok = (not warned and np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
+              and np.abs(d.qvel).max() < VEL_LIMIT)
+    if not ok:
+        bad_state = dataclasses.replace(state, bad=np.ones((), bool))
+        return bad_state, _bad_obs(arm, bad_state)
+    ft_rel = ft - arm.ft_baseline
+    touch = ctl.contact_from_ft(ft, arm.ft_baseline, s.ctrl.contact_force)
+    contact = bool(touch.any())
+    tip = d.site_xpos[s.tip_site].copy()
+    sock = ctl.socket_under(arm.socket_rects, tip[:2], np.array(s.plug_half_xy), s.rim) if contact else np.int32(-1)
+    new = ArmState(d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy(), np.array(d.time), x_des, buf,
+                   np.array(bool(state.contact) or contact), np.zeros((), bool))
+    return new, ArmObs(cam_pos, cam_mat, tip, ft_rel[-1], np.array(contact), np.asarray(sock, np.int32),
+                       np.zeros((), bool))
+
+
+def step_mjx(arm: Arm, state: ArmState, counts: jax.Array, forces: jax.Array) -> tuple[ArmState, ArmObs]:
+    """MJX control step, pure JAX (jit/vmap over `state`, `counts`, `forces`); see `step`."""
+    from mujoco import mjx
+    s, m = arm.spec, arm.mjx_model
+    if m is None:
+        raise ValueError("step_mjx needs an Arm built with backend = \"mjx\"")
+    qpos = jnp.asarray(state.qpos)
+    finite_in = jnp.isfinite(qpos).all() & jnp.isfinite(jnp.asarray(state.qvel)).all()
+    clean = lambda a: jnp.where(finite_in, jnp.asarray(a), 0.0)
+    d = mjx.make_data(m).replace(qpos=jnp.where(finite_in, qpos, jnp.asarray(arm.home_q)),
+                                 qvel=clean(state.qvel), qacc_warmstart=clean(state.qacc_warmstart),
+                                 time=jnp.asarray(state.time))
+    d = mjx.forward(m, d)
+    x = d.site_xpos[s.tip_site]
+    jacp, jacr = mjx.jac(m, d, x, s.tip_body)
+    ctrl, x_des, buf = _control(arm, state, counts, d.qpos, x, d.site_xmat[s.tip_site], jacp.T, jacr.T, d.qfrc_bias)
+    d = d.replace(ctrl=ctrl)
+
+    def sub(d, f):
+        d = d.replace(xfrc_applied=d.xfrc_applied.at[s.cam_body, :3].set(f))
+        d = mjx.step(m, d)
+        ftw = d.site_xmat[s.ft_site] @ d.sensordata[s.ft_adr:s.ft_adr + 3]
+        return d, (d.site_xpos[s.cam_site], d.site_xmat[s.cam_site], ftw)
+
+    d, (cam_pos, cam_mat, ft) = jax.lax.scan(sub, d, forces)
+    bad = (jnp.asarray(state.bad) | ~finite_in | ~jnp.isfinite(d.qpos).all() | ~jnp.isfinite(d.qvel).all()
+           | (jnp.abs(d.qvel).max() >= VEL_LIMIT) | ~jnp.isfinite(ctrl).all())
+    touch = ctl.contact_from_ft(ft, jnp.asarray(arm.ft_baseline), s.ctrl.contact_force).any() & ~bad
+    tip = d.site_xpos[s.tip_site]
+    sock = jnp.where(touch, ctl.socket_under(jnp.asarray(arm.socket_rects), tip[:2],
+                                             jnp.asarray(s.plug_half_xy), s.rim), -1).astype(jnp.int32)
+    keep = lambda old, new: jnp.where(bad, jnp.asarray(old), new)
+    new = ArmState(keep(state.qpos, d.qpos), keep(state.qvel, d.qvel), keep(state.qacc_warmstart, d.qacc_warmstart),
+                   keep(state.time, d.time), keep(state.x_des, x_des), keep(state.counts, buf),
+                   jnp.asarray(state.contact) | touch, bad)
+    nan = lambda a: jnp.where(bad, jnp.nan, a)
+    return new, ArmObs(nan(cam_pos), nan(cam_mat), nan(tip), nan(ft[-1] - jnp.asarray(arm.ft_baseline)),
+                       touch, sock, bad)

@@ -1,0 +1,190 @@
+"""Network building, delays, batching, retracing and error messages."""
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import neurojax as nj
+from neurojax import kernels
+from neurojax.connections import (AllToAll, BlockSum, Conv2d, Convolution, Dense, OneToOne, Sparse)
+from neurojax.network import Connect, NetworkSpec, build, run
+from neurojax.neurons import LIF, LIFRefractory, LIFReset
+
+
+def chain(k: int, numerics="fixed"):
+    """input -> p0 -> p1 -> ... -> p{k-1}, each neuron fires on one input spike."""
+    pops = {f"p{i}": LIF(1, du=4095, dv=4095, vth=0) for i in range(k)}
+    conns = [Connect("x", "p0", OneToOne(weight=1))]
+    conns += [Connect(f"p{i}", f"p{i + 1}", Dense(weights=np.ones((1, 1)))) for i in range(k - 1)]
+    return build(NetworkSpec(pops, tuple(conns), inputs={"x": (1,)},
+                             probes=tuple(f"p{i}.s" for i in range(k)), numerics=numerics))
+
+
+@pytest.mark.parametrize("numerics", ["fixed", "float"])
+def test_each_connection_delays_one_step(numerics):
+    net = chain(4, numerics)
+    x = np.zeros((10, 1)); x[0] = 1  # emitted at step 1
+    _, out = run(net, net.params, net.state, {"x": jnp.asarray(x)})
+    first = [int(np.argmax(np.asarray(out[f"p{i}.s"])[:, 0])) + 1 for i in range(4)]
+    assert first == [2, 3, 4, 5]
+
+
+def field_net(numerics="fixed"):
+    k, pad = kernels.selective_kernel(6, [12, 12], 0)
+    return build(NetworkSpec(
+        {"field": LIF((20, 20), du=809, dv=2047, vth=30)},
+        (Connect("x", "field", OneToOne(weight=8)), Connect("field", "field", Convolution(kernel=k))),
+        inputs={"x": (20, 20)}, probes=("field.s", "field.v"), numerics=numerics))
+
+
+def test_jit_equals_eager_and_vmap_equals_loop():
+    net = field_net()
+    keys = jax.random.split(jax.random.PRNGKey(0), 3)
+    xs = jax.vmap(lambda k: jax.random.bernoulli(k, 0.1, (15, 20, 20)))(keys)
+    eager = [run(net, net.params, net.state, {"x": x})[1] for x in xs]
+    batched = jax.jit(jax.vmap(lambda x: run(net, net.params, net.state, {"x": x})[1]))(xs)
+    for i in range(3):
+        for key in eager[i]:
+            np.testing.assert_array_equal(batched[key][i], eager[i][key])
+    assert not np.array_equal(batched["field.s"][0], batched["field.s"][1])
+
+
+def test_vmap_over_params_equals_each_alone():
+    net = field_net()
+    x = jax.random.bernoulli(jax.random.PRNGKey(1), 0.15, (12, 20, 20))
+    vths = jnp.array([5, 30, 60], jnp.int32)
+
+    def with_vth(vth):
+        p = net.params._replace(neurons={"field": net.params.neurons["field"]._replace(vth=vth)})
+        return run(net, p, net.state, {"x": x})[1]["field.s"]
+
+    batched = jax.jit(jax.vmap(with_vth))(vths)
+    for i, v in enumerate(vths):
+        np.testing.assert_array_equal(batched[i], with_vth(v))
+    assert batched[0].sum() > batched[2].sum()
+
+
+def test_new_param_values_do_not_retrace():
+    net = field_net()
+    traces = []
+
+    @jax.jit
+    def go(params, state, x):
+        traces.append(1)
+        return net.step(params, state, {"x": x})
+
+    x = jnp.ones((20, 20))
+    go(net.params, net.state, x)
+    for mant in (1, 50, -3):
+        pops = {"field": net.params.neurons["field"]._replace(bias_mant=jnp.int32(mant))}
+        go(net.params._replace(neurons=pops), net.state, x)
+    assert len(traces) == 1
+
+
+def test_bias_changes_at_run_time():
+    net = build(NetworkSpec({"n": LIF(1, du=0, dv=4095, vth=1, bias_mant=0, bias_exp=7)},
+                            probes=("n.s",)))
+    step = jax.jit(net.step)
+    state, out = step(net.params, net.state, {})
+    assert not out["n.s"].any()
+    on = net.params._replace(neurons={"n": net.params.neurons["n"]._replace(bias_mant=jnp.int32(1))})
+    state, out = step(on, state, {})
+    assert out["n.s"].all()  # bias 1 << 7 = 128 > vth << 6 = 64
+
+
+def test_sparse_equals_dense_and_dense_matrix():
+    rng = np.random.default_rng(0)
+    w = rng.integers(-30, 30, (12, 9)) * (rng.random((12, 9)) < 0.4)
+    x = rng.random((30, 9)) < 0.3
+    outs = []
+    for kind in (Dense, Sparse):
+        net = build(NetworkSpec({"n": LIF(12, du=100, dv=200, vth=20)},
+                                (Connect("x", "n", kind(weights=w, sign_mode="mixed")),),
+                                inputs={"x": (9,)}, probes=("n.v", "n.s")))
+        outs.append(run(net, net.params, net.state, {"x": jnp.asarray(x)})[1])
+    np.testing.assert_array_equal(outs[0]["n.v"], outs[1]["n.v"])
+    assert np.asarray(outs[0]["n.s"]).any()
+
+
+@pytest.mark.parametrize("pad", [0.0, -3.0])
+@pytest.mark.parametrize("S", [7, 30])
+def test_convolution_equals_its_dense_matrix(S, pad):
+    k, _ = kernels.selective_kernel(6, [12, 12], pad)
+    conv = Convolution(kernel=k, padding_value=pad).bind("c", (S, S), (S, S), "fixed")
+    m = conv.dense_matrix()
+    x = np.random.default_rng(S).random(S * S) < 0.3
+    got = np.asarray(conv.apply(conv.table(), jnp.asarray(x)))
+    np.testing.assert_array_equal(got, m @ x.astype(np.int64))
+    if pad and S > 13:
+        assert conv.mode() == "mixed" and (m < 0).any()
+
+
+def test_blocksum_alltoall_conv2d():
+    w = np.array([[1, 2], [3, 4]])
+    bs = BlockSum(weights=w).bind("b", (4, 6), (2, 3), "fixed")
+    x = np.random.default_rng(0).random(24) < 0.5
+    np.testing.assert_array_equal(np.asarray(bs.apply(bs.table(), jnp.asarray(x))),
+                                  bs.dense_matrix() @ x.astype(int))
+    a2a = AllToAll(weight=-5).bind("a", (10,), (3,), "fixed")
+    np.testing.assert_array_equal(np.asarray(a2a.apply(a2a.table(), jnp.asarray(x[:10]))),
+                                  np.full(3, -5 * x[:10].sum()))
+    kern = np.random.default_rng(1).integers(-4, 5, (3, 2, 3, 3))
+    c2 = Conv2d(kernel=kern, stride=(2, 2), padding=(1, 1)).bind("k", (2, 6, 6), (3, 3, 3), "fixed")
+    img = np.random.default_rng(2).random((2, 6, 6)) < 0.5
+    ref = np.zeros((3, 3, 3), int)
+    eff = c2.effective(kern)
+    padded = np.pad(img, ((0, 0), (1, 1), (1, 1))).astype(int)
+    for o in range(3):
+        for i in range(3):
+            for j in range(3):
+                ref[o, i, j] = (eff[o] * padded[:, 2 * i:2 * i + 3, 2 * j:2 * j + 3]).sum()
+    np.testing.assert_array_equal(np.asarray(c2.apply(c2.table(), jnp.asarray(img.reshape(-1)))), ref.reshape(-1))
+
+
+def test_refractory_and_reset_models():
+    net = build(NetworkSpec({"r": LIFRefractory(1, du=4095, dv=0, vth=0, bias_mant=1, bias_exp=0,
+                                                refractory_period=3),
+                             "z": LIFReset(1, du=0, dv=0, vth=100, reset_interval=4, reset_offset=1)},
+                            (Connect("x", "z", OneToOne(weight=60)),), inputs={"x": (1,)},
+                            probes=("r.s", "z.v")))
+    _, out = run(net, net.params, net.state, {"x": jnp.ones((12, 1))})
+    assert np.flatnonzero(np.asarray(out["r.s"])[:, 0]).tolist() == [0, 4, 8]  # steps 1, 5, 9
+    v = np.asarray(out["z.v"])[:, 0]
+    assert v[4] == 3840  # step 5 is a reset step (5 % 4 == 1): v = u = 60 << 6
+
+
+@pytest.mark.parametrize("bad, msg", [
+    (dict(du=5000), "population 'p': du = 5000 is outside 0..4095"),
+    (dict(vth=-1), "population 'p': vth = -1 is outside"),
+    (dict(bias_exp=9), "population 'p': bias_exp = 9 is outside -23..7"),
+    (dict(bias_mant=np.zeros(3)), "population 'p': bias_mant has shape (3,)"),
+])
+def test_bad_neuron_parameters_are_named(bad, msg):
+    with pytest.raises(ValueError, match=msg.replace("(", r"\(").replace(")", r"\)")):
+        build(NetworkSpec({"p": LIF(4, **{"du": 0, "dv": 0, "vth": 1, **bad})}))
+
+
+def test_bad_connections_are_named():
+    pops = {"a": LIF(4), "b": LIF(3)}
+    with pytest.raises(ValueError, match="connection 'a->b': weights shape"):
+        build(NetworkSpec(pops, (Connect("a", "b", Dense(weights=np.ones((4, 4)))),)))
+    with pytest.raises(ValueError, match="unknown source 'zz'"):
+        build(NetworkSpec(pops, (Connect("zz", "b", Dense(weights=np.ones((3, 4)))),)))
+    with pytest.raises(ValueError, match="unknown destination population 'q'"):
+        build(NetworkSpec(pops, (Connect("a", "q", Dense(weights=np.ones((3, 4)))),)))
+    with pytest.raises(ValueError, match="num_weight_bits = 9"):
+        build(NetworkSpec(pops, (Connect("a", "b", Dense(weights=np.ones((3, 4)), num_weight_bits=9)),)))
+    with pytest.raises(ValueError, match="probe 'a.w'"):
+        build(NetworkSpec(pops, probes=("a.w",)))
+    with pytest.raises(ValueError, match="numerics 'double'"):
+        build(NetworkSpec(pops, numerics="double"))
+
+
+def test_missing_input_is_an_error():
+    net = field_net()
+    with pytest.raises(ValueError, match="missing inputs"):
+        net.step(net.params, net.state, {})
+
+
+def test_public_names():
+    assert nj.LIF is LIF and nj.build is build

@@ -33,7 +33,7 @@ class DVSConfig:
     n_sub: int = dataclasses.field(default=10, metadata=rng(1, 1000))
     pool: str = dataclasses.field(default="blocks", metadata=choices("blocks", "crop"))
     out_size: int = dataclasses.field(default=80, metadata=rng(1, 4096))
-    spike_threshold: float = dataclasses.field(default=0.1, metadata=rng(0.0, 1e4))
+    spike_threshold: float = dataclasses.field(default=2.0, metadata=rng(0.0, 1e4))
 
 
 class DVSParams(NamedTuple):
@@ -103,7 +103,7 @@ def init(key: jax.Array, params: DVSParams, log_i0: jax.Array) -> DVSState:
 def _substep(params: DVSParams, s: DVSState, log_i: jax.Array, dt: jax.Array) -> tuple[DVSState, jax.Array]:
     """Advance every pixel by dt seconds to `log_i`; returns new state and int32[H, W] event counts."""
     t = s.t_since + dt
-    cap = jnp.maximum(1.0, jnp.floor(dt / jnp.maximum(params.refractory_s, 1e-9)))
+    cap = jnp.maximum(1.0, jnp.floor(dt / jnp.maximum(params.refractory_s, 1e-9) * (1 + 1e-5)))
     ready = t >= params.refractory_s
     ref = s.ref - params.leak_rate_hz * dt * s.c_on
     diff = log_i - ref

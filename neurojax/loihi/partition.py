@@ -1,8 +1,8 @@
 """Partition a built Network onto Loihi neurocores, chips and boards, as Lava's compiler does.
 
 One net object per destination population with all its incoming connections. A net object is split
-into equal contiguous slices of its flat neurons by the worst over-limit ratio r (ceil(r) parts),
-and each part again until every core meets every limit: neurons, synaptic-memory words, fan-in axons,
+into equal contiguous slices of its flat neurons; while the worst slice is over a limit by a ratio r
+the number of slices is multiplied by ceil(r), until every core meets every limit: neurons, synaptic-memory words, fan-in axons,
 and fan-out axons (one per source neuron and destination core it reaches). This reproduces the
 lava-dl PilotNet log (a 2560 -> 100 dense layer: 61440 words -> 6 parts -> 12 cores). Cores are
 packed in population order onto chips (`usable_cores_per_chip`) and chips onto boards. Deterministic.
@@ -70,13 +70,20 @@ def _split(lo: int, hi: int, parts: int) -> list[tuple[int, int]]:
 
 
 def _fit(net, pop, lo, hi, hw, layout, fanout_of=None) -> list[tuple[int, int, tuple, bool]]:
-    """Recursively split [lo, hi) until every slice fits; returns (lo, hi, cost, over_limit)."""
-    cost = _cost(net, pop, lo, hi, hw, layout)
-    fo = fanout_of(lo, hi) if fanout_of else 0
-    r = _ratio(hi - lo, cost[1], cost[2], fo, hw)
-    if r <= 1 or hi - lo == 1:
-        return [(lo, hi, cost, r > 1)]
-    return [s for a, b in _split(lo, hi, math.ceil(r)) for s in _fit(net, pop, a, b, hw, layout, fanout_of)]
+    """Split [lo, hi) into equal slices, multiplying the count by ceil(worst ratio) until all fit.
+
+    Returns (lo, hi, (synapses, words, fanin), over_limit) per slice.
+    """
+    parts = 1
+    while True:
+        slices = _split(lo, hi, parts)
+        costs = [_cost(net, pop, a, b, hw, layout) for a, b in slices]
+        ratios = [_ratio(b - a, c[1], c[2], fanout_of(a, b) if fanout_of else 0, hw)
+                  for (a, b), c in zip(slices, costs)]
+        worst = max(ratios)
+        if worst <= 1 or parts >= hi - lo:
+            return [(a, b, c, r > 1) for (a, b), c, r in zip(slices, costs, ratios)]
+        parts = min(hi - lo, parts * math.ceil(worst))
 
 
 def _reach(net, slices: dict[str, list[tuple[int, int]]], hw: Hardware) -> dict[str, np.ndarray]:

@@ -1,0 +1,65 @@
+"""Event frames per second: one 20 ms DVS bin (render n_sub sub-samples at 640x480 + DVS + 80x80 pooling), batch B.
+
+Usage: python benchmarks/bench_camera.py --batch 1 [--reps 5] [--no-unroll]
+Prints one JSON line; compile time is reported apart from the steady-state time.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+
+from neurojax import dvs
+from robot import camera as C
+from robot import socketboard as S
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--batch", type=int, default=1)
+    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--no-unroll", action="store_true", help="keep the sub-sample scan rolled")
+    ap.add_argument("--set", action="append", default=[], help="config override, e.g. dvs.n_sub=10")
+    a = ap.parse_args()
+    cfg = C.load_rig(overrides=a.set)
+    board, cam = S.make_board(cfg.scene), C.make_camera(cfg.camera)
+    params = dvs.make_params(cfg.dvs, cam.height, cam.width)
+    home, n_sub, bin_s = C.home_pose(cfg), cfg.dvs.n_sub, cfg.dvs.bin_ms * 1e-3
+    keys = jax.random.split(jax.random.PRNGKey(0), a.batch)
+
+    def trial_init(key):
+        tremor = C.make_tremor(cfg.tremor, key)
+        start = jax.tree.map(lambda x: x[0], C.tremor_poses(home, tremor, jnp.zeros(1)))
+        return tremor, dvs.init(key, params, C.render(board, cam, start))
+
+    def trial_bin(tremor, state, key, t0):
+        poses = C.tremor_poses(home, tremor, C.bin_times(t0, n_sub, bin_s))
+        return C.frame_bin(board, cam, params, state, key, poses, unroll=not a.no_unroll)
+
+    tremors, states = jax.jit(jax.vmap(trial_init))(keys)
+    run = jax.jit(jax.vmap(trial_bin, (0, 0, 0, None)))
+    t = time.perf_counter()
+    compiled = run.lower(tremors, states, keys, jnp.float32(0)).compile()
+    compile_s = time.perf_counter() - t
+    out = compiled(tremors, states, keys, jnp.float32(0))
+    jax.block_until_ready(out)
+    t = time.perf_counter()
+    for r in range(a.reps):
+        states, counts, spikes = compiled(tremors, out[0], keys, jnp.float32((r + 1) * bin_s))
+        out = (states, counts, spikes)
+    jax.block_until_ready(out)
+    per_call = (time.perf_counter() - t) / a.reps
+    print(json.dumps({
+        "bench": "camera_bin", "device": str(jax.devices()[0]), "jax": jax.__version__,
+        "batch": a.batch, "width": cam.width, "height": cam.height, "n_sub": n_sub,
+        "primitives": int(board.refl.shape[0]), "unroll": not a.no_unroll, "reps": a.reps,
+        "compile_s": round(compile_s, 2), "s_per_call": round(per_call, 5),
+        "frames_per_s": round(a.batch / per_call, 2), "events_per_frame": float(counts.sum() / a.batch)}))
+
+
+if __name__ == "__main__":
+    main()

@@ -9,6 +9,7 @@ import sys
 # modules are imported lazily so `neurojax --help` stays fast and one broken extra never blocks another.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "verify-lava": ("neurojax.commands.verify_lava", "check neurojax against Lava trace files"),
+    "loihi": ("neurojax.commands.loihi", "Loihi 2 resource, partition, energy and latency estimate"),
     "camera": ("neurojax.commands.camera", "render the socketboard and DVS event frames at the home pose"),
 }
 

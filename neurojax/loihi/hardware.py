@@ -130,13 +130,14 @@ def load_hardware(name_or_path: str | Path = "loihi2", overrides: tuple[str, ...
 
 
 def sources(name_or_path: str | Path = "loihi2") -> dict[str, str]:
-    """Dotted key -> the source comment written after its value in the preset file."""
+    """Dotted key -> "value  (source)": each value with the comment written after it in the preset."""
     out, section = {}, ""
     for line in preset_path(name_or_path).read_text().splitlines():
         text = line.strip()
         if text.startswith("[") and text.endswith("]"):
             section = text[1:-1] + "."
         elif "=" in text and not text.startswith("#"):
-            key = text.split("=", 1)[0].strip()
-            out[section + key] = text.split("#", 1)[1].strip() if "#" in text else ""
+            key, rest = (x.strip() for x in text.split("=", 1))
+            value, _, note = (x.strip() for x in rest.partition("#"))
+            out[section + key] = f"{value}  ({note})" if note else value
     return out

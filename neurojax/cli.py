@@ -8,6 +8,8 @@ import sys
 # name -> (module, help). Each module defines `add_arguments(parser)` and `main(args) -> int`;
 # modules are imported lazily so `neurojax --help` stays fast and one broken extra never blocks another.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "train-classifier": ("neurojax.commands.train_classifier", "train the spiking socket classifier and save its fixed-point weights"),
+    "eval-classifier": ("neurojax.commands.eval_classifier", "held-out accuracy of the deployed fixed-point socket classifier"),
     "verify-lava": ("neurojax.commands.verify_lava", "check neurojax against Lava trace files"),
     "loihi": ("neurojax.commands.loihi", "Loihi 2 resource, partition, energy and latency estimate"),
     "camera": ("neurojax.commands.camera", "render the socketboard and DVS event frames at the home pose"),

@@ -39,8 +39,10 @@ class ControllerConfig:
     # target workspace: the end-effector target is kept in this box around the board centre (m)
     workspace_half_xy: float = dataclasses.field(default=0.15, metadata=rng(0.0, 2.0))
     target_z_min: float = dataclasses.field(default=-0.003, metadata=rng(-0.1, 1.0))  # tip target floor
-    # vibration: i.i.d. gaussian xy force on the camera mount, std in N, redrawn every substep
-    vibration_std: float = dataclasses.field(default=4.0, metadata=rng(0.0, 1000.0))
+    # vibration: i.i.d. gaussian force on the camera mount, std (N) along world x and y, redrawn
+    # every substep; the arm is ~3.5x stiffer along y at home, hence the unequal stds (both give
+    # ~0.15 mm camera displacement std)
+    vibration_std: tuple[float, float] = dataclasses.field(default=(1.5, 4.0), metadata=rng(0.0, 1000.0))
     # EB2 CoS contact: |F_z| at the FT sensor above its free-space baseline, N
     contact_force: float = dataclasses.field(default=1.0, metadata=rng(0.0, 1000.0))
 
@@ -122,16 +124,16 @@ def servo_ctrl(kp, kv, q_ref, qd_ref, bias, locked: int, q_locked):
     return q_ref + (kv * qd_ref + bias) / kp
 
 
-def vibration_forces(key, n_sub: int, std: float):
+def vibration_forces(key, n_sub: int, std: tuple[float, float]):
     """Random xy forces (N, world) on the camera mount for each substep: f32[n_sub, 3], z = 0.
 
     `key` is a jax PRNG key (MJX and reproducible native runs) or a numpy Generator (fast native).
     """
     if isinstance(key, np.random.Generator):
         f = np.zeros((n_sub, 3))
-        f[:, :2] = key.normal(0.0, std, size=(n_sub, 2))
+        f[:, :2] = key.normal(0.0, 1.0, size=(n_sub, 2)) * np.asarray(std)
         return f
-    xy = std * jax.random.normal(key, (n_sub, 2))
+    xy = jnp.asarray(std) * jax.random.normal(key, (n_sub, 2))
     return jnp.concatenate([xy, jnp.zeros((n_sub, 1))], axis=1)
 
 

@@ -126,6 +126,7 @@ class PhysicsConfig:
     ls_iterations: int = dataclasses.field(default=8, metadata=rng(1, 100))
     integrator: str = dataclasses.field(default="implicitfast", metadata=choices("implicitfast", "Euler"))
     friction: float = dataclasses.field(default=0.5, metadata=rng(0.0, 5.0))
+    contacts: bool = True  # false disables collision (free-space tests; much faster MJX compile)
 
 
 # ------------------------------------------------------------------------------ derived geometry
@@ -300,14 +301,16 @@ def build_xml(arm: ArmConfig, tool: ToolConfig, cam: CameraConfig, board: BoardC
     rims = []
     rw, rh = board.rim_width, board.rim_height
     for s in board.sockets:
+        # perimeter: four capsules along the opening's edges, centred in the board plane so they
+        # stand rim_height proud of it (capsules keep MJX collision cheap: no box-box pairs)
         w, h = s.size
-        parts = [((s.x, s.y + h / 2 + rw / 2), ((w + 2 * rw) / 2, rw / 2)),
-                 ((s.x, s.y - h / 2 - rw / 2), ((w + 2 * rw) / 2, rw / 2)),
-                 ((s.x - w / 2 - rw / 2, s.y), (rw / 2, h / 2)),
-                 ((s.x + w / 2 + rw / 2, s.y), (rw / 2, h / 2))]
-        for k, ((x, y), (sx, sy)) in enumerate(parts):
-            rims.append(f'    <geom name="rim_{s.kind}_{k}" type="box" pos="{_f(x, y, rh / 2)}" '
-                        f'size="{_f(sx, sy, rh / 2)}" contype="0" conaffinity="1" rgba="1 1 1 1"/>')
+        r = rh
+        a, b = w / 2 + rw / 2, h / 2 + rw / 2
+        segs = [((-a, b), (a, b)), ((-a, -b), (a, -b)), ((-a, -b), (-a, b)), ((a, -b), (a, b))]
+        for k, ((x0, y0), (x1, y1)) in enumerate(segs):
+            rims.append(f'    <geom name="rim_{s.kind}_{k}" type="capsule" '
+                        f'fromto="{_f(s.x + x0, s.y + y0, 0, s.x + x1, s.y + y1, 0)}" size="{r:.6g}" '
+                        f'contype="0" conaffinity="1" rgba="1 1 1 1"/>')
         rims.append(f'    <geom name="hole_{s.kind}" type="box" pos="{_f(s.x, s.y, 1e-4)}" '
                     f'size="{_f(w / 2, h / 2, 1e-4)}" contype="0" conaffinity="0" rgba="0.05 0.05 0.05 1"/>')
     lims = "\n".join(
@@ -318,7 +321,9 @@ def build_xml(arm: ArmConfig, tool: ToolConfig, cam: CameraConfig, board: BoardC
     return f"""<mujoco model="iiwa14_peg_socketboard">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{phys.timestep:.6g}" integrator="{phys.integrator}" iterations="{phys.iterations}"
-          ls_iterations="{phys.ls_iterations}"/>
+          ls_iterations="{phys.ls_iterations}">
+    <flag contact="{'enable' if phys.contacts else 'disable'}"/>
+  </option>
   <default>
     <joint armature="{arm.armature:.6g}" damping="{arm.damping:.6g}" limited="true"/>
     <geom friction="{phys.friction:.6g} 0.005 0.0001" condim="3"/>

@@ -29,6 +29,8 @@ from .controller import ControllerConfig
 from .iiwa import (ArmConfig, BoardConfig, CameraConfig, HomeConfig, PhysicsConfig, ToolConfig,
                    LOCKED_JOINT, N_JOINTS)
 
+# MuJoCo camera frame (x right, y up, looks along -z) -> OpenCV/robot.camera (x right, y down, z optical)
+_FLIP_YZ = np.array([1.0, -1.0, -1.0])  # multiplies the columns of the site rotation
 VEL_LIMIT = 1e3  # rad/s: faster than this counts as unstable physics (`bad`)
 
 
@@ -108,7 +110,8 @@ class ArmState:
 class ArmObs(NamedTuple):
     """What one control step reports."""
     cam_pos: jax.Array         # f[n_sub, 3] camera (lens) position, world, at each substep start
-    cam_mat: jax.Array         # f[n_sub, 3, 3] camera rotation (columns: image right, image up, -optical axis)
+    cam_mat: jax.Array         # f[n_sub, 3, 3] camera rotation, robot/camera.py `Pose.rot` convention:
+                               # columns = image right, image down, optical axis (world coords)
     tip_pos: jax.Array         # f[3] plug tip, world, at the last substep
     ft_force: jax.Array        # f[3] N, FT force in world frame minus the free-space baseline (last substep)
     contact: jax.Array         # bool[] contact detected during this step (FT z force above threshold)
@@ -342,7 +345,7 @@ def step_native(arm: Arm, state: ArmState, counts: np.ndarray, forces: np.ndarra
             d.xfrc_applied[s.cam_body, :3] = forces[k]
             mujoco.mj_step(m, d)
             cam_pos[k] = d.site_xpos[s.cam_site]
-            cam_mat[k] = d.site_xmat[s.cam_site].reshape(3, 3)
+            cam_mat[k] = d.site_xmat[s.cam_site].reshape(3, 3) * _FLIP_YZ
             ft[k] = d.site_xmat[s.ft_site].reshape(3, 3) @ d.sensordata[s.ft_adr:s.ft_adr + 3]
         warned = any(d.warning[i].number > warn0[i] for i in range(len(d.warning)))
         ok = (not warned and np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
@@ -383,7 +386,7 @@ def step_mjx(arm: Arm, state: ArmState, counts: jax.Array, forces: jax.Array) ->
         d = d.replace(xfrc_applied=d.xfrc_applied.at[s.cam_body, :3].set(f))
         d = mjx.step(m, d)
         ftw = d.site_xmat[s.ft_site] @ d.sensordata[s.ft_adr:s.ft_adr + 3]
-        return d, (d.site_xpos[s.cam_site], d.site_xmat[s.cam_site], ftw)
+        return d, (d.site_xpos[s.cam_site], d.site_xmat[s.cam_site] * jnp.asarray(_FLIP_YZ), ftw)
 
     d, (cam_pos, cam_mat, ft) = jax.lax.scan(sub, d, forces)
     bad = (jnp.asarray(state.bad) | ~finite_in | ~jnp.isfinite(d.qpos).all() | ~jnp.isfinite(d.qvel).all()

@@ -42,7 +42,9 @@ def test_home_pose_camera_over_board_peg_down(arm):
     k = A.forward_kinematics(arm, arm.home_q)
     h = iiwa.home_camera_height(cfg.board, cfg.camera)
     np.testing.assert_allclose(k.cam_pos, [*cfg.board.centre, h], atol=1e-4)
-    np.testing.assert_allclose(k.cam_mat, np.eye(3), atol=1e-4)       # image right=+x, up=+y
+    np.testing.assert_allclose(k.cam_mat, np.eye(3), atol=1e-4)       # MuJoCo frame: right=+x, up=+y
+    s, o = A.step_native(arm, A.reset(arm, np.random.default_rng(0)), np.zeros(5, int), np.zeros((10, 3)))
+    np.testing.assert_allclose(o.cam_mat[0], np.diag([1.0, -1.0, -1.0]), atol=5e-2)  # robot.camera Pose.rot
     np.testing.assert_allclose(k.tip_mat[:, 2], [0, 0, -1], atol=1e-4)  # peg points down
     assert k.tip_pos[2] > 0.02                                           # above the board
     hx, hy = iiwa.view_half_extent(h, cfg.camera)

@@ -130,7 +130,8 @@ def test_socket_under_and_image_convention(arm):
     assert usb[0] > 0 > usb[1] and eth[0] < 0 and eth[1] < 0 and hdmi[0] < 0 < hdmi[1] and dp[0] > 0 and dp[1] > 0
 
 
-def test_nan_is_flagged_bad_not_raised(arm):
+def test_nan_is_flagged_bad_not_raised(arm, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)   # MuJoCo writes MUJOCO_LOG.TXT on the blow-up warning
     s = A.reset(arm, np.random.default_rng(0))
     s = dataclasses.replace(s, qvel=np.full(7, np.nan))
     s, o = A.step(arm, s, np.zeros(5, int), np.random.default_rng(0))

@@ -1,0 +1,200 @@
+"""Sweep machinery: resume after interruption, overwrite/meta refusals, CSV round trip, stats, plots."""
+from __future__ import annotations
+
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+from neurojax import plots_sweep, stats, sweep
+
+KEY = ("trial",)
+TARGETS = ("usb", "ethernet", "hdmi", "displayport")
+
+
+def _items(n: int = 10) -> list[dict]:
+    return [{"trial": k, "seed": 100 + k, "target": TARGETS[k % 4]} for k in range(n)]
+
+
+def _result(item: dict) -> dict:
+    """A deterministic fake trial result of every stored type."""
+    k = item["trial"]
+    return {"success": k % 3 != 0, "offset_mm": math.nan if k % 5 == 4 else 0.25 * k,
+            "contact_mm": [float(k), -float(k) / 2], "steps": np.int32(10 * k),
+            "time_to_contact_s": np.float32(0.5 + k / 8)}
+
+
+def _run_chunk(calls: list | None = None, fail_on: int | None = None):
+    """A run_chunk that logs its chunks and raises on the `fail_on`-th call (1-based)."""
+    calls = [] if calls is None else calls
+
+    def run(chunk: list[dict]) -> list[dict]:
+        calls.append([it["trial"] for it in chunk])
+        if fail_on is not None and len(calls) == fail_on:
+            raise RuntimeError("simulated crash")
+        return [_result(it) for it in chunk]
+    return run
+
+
+def _sweep(out, run, resume=False, meta=None, items=None, chunk_size=3):
+    return sweep.run_sweep(run, items or _items(), out, chunk_size, resume, KEY, progress=False,
+                           meta=meta or {"config": "robot.toml", "overrides": ["sim.trials=10"]})
+
+
+def _same(a: list[dict], b: list[dict]) -> bool:
+    """Record lists equal, NaN == NaN."""
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+def test_resume_after_interruption_matches_uninterrupted(tmp_path):
+    calls: list = []
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        _sweep(tmp_path / "a", _run_chunk(calls, fail_on=3))
+    assert calls == [[0, 1, 2], [3, 4, 5], [6, 7, 8]]
+    on_disk = sweep.read_records(tmp_path / "a")
+    assert [r["trial"] for r in on_disk] == [0, 1, 2, 3, 4, 5]
+
+    calls.clear()
+    resumed = _sweep(tmp_path / "a", _run_chunk(calls), resume=True)
+    assert calls == [[6, 7, 8], [9]]
+    full = _sweep(tmp_path / "b", _run_chunk())
+    assert _same(resumed, full)
+    assert [r["trial"] for r in resumed] == list(range(10))
+    assert _same(sweep.read_records(tmp_path / "a" / sweep.RECORDS), full)
+
+    calls.clear()
+    again = _sweep(tmp_path / "a", _run_chunk(calls), resume=True)
+    assert calls == [] and _same(again, full)
+
+
+def test_resume_with_other_chunk_size_and_partial_tail(tmp_path):
+    out = tmp_path / "s"
+    with pytest.raises(RuntimeError):
+        _sweep(out, _run_chunk(fail_on=2))
+    with (out / sweep.RECORDS).open("a") as f:
+        f.write("3,103,usb,tr")  # a write cut short by a kill
+    resumed = _sweep(out, _run_chunk(), resume=True, chunk_size=4)
+    assert _same(resumed, _sweep(tmp_path / "full", _run_chunk()))
+
+
+def test_refuses_to_overwrite_without_resume(tmp_path):
+    _sweep(tmp_path, _run_chunk())
+    before = (tmp_path / sweep.RECORDS).read_bytes()
+    with pytest.raises(sweep.SweepError, match="--resume"):
+        _sweep(tmp_path, _run_chunk())
+    assert (tmp_path / sweep.RECORDS).read_bytes() == before
+
+
+def test_meta_mismatch_names_the_field(tmp_path):
+    with pytest.raises(RuntimeError):
+        _sweep(tmp_path, _run_chunk(fail_on=2))
+    with pytest.raises(sweep.SweepError, match="overrides"):
+        _sweep(tmp_path, _run_chunk(), resume=True, meta={"config": "robot.toml", "overrides": []})
+    with pytest.raises(sweep.SweepError, match="n_items: 10 -> 12"):
+        _sweep(tmp_path, _run_chunk(), resume=True, items=_items(12))
+    meta = json.loads((tmp_path / sweep.META).read_text())
+    assert meta["n_items"] == 10 and meta["key_fields"] == ["trial"]
+
+
+def test_bad_items_and_records_are_refused(tmp_path):
+    dup = _items(3) + [{"trial": 1, "seed": 0, "target": "usb"}]
+    with pytest.raises(sweep.SweepError, match="share the key"):
+        _sweep(tmp_path / "d", _run_chunk(), items=dup)
+    with pytest.raises(sweep.SweepError, match="2 records for a chunk of 3"):
+        _sweep(tmp_path / "n", lambda chunk: [_result(it) for it in chunk[:2]])
+    assert sweep.read_records_count(tmp_path / "n" / sweep.RECORDS) == 0
+
+
+def test_csv_round_trip(tmp_path):
+    recs = [{"trial": 0, "name": "usb", "ok": True, "x": 0.1, "nan": math.nan, "inf": math.inf,
+             "xy": (1.5, -2.0), "nested": [[1, 2], [3]], "arr": np.arange(3, dtype=np.float32),
+             "none": None, "word": "nan", "d": {"a": 1}},
+            {"trial": 1, "name": "hdmi", "ok": False, "x": 1e-300, "nan": 2.0, "inf": -math.inf,
+             "xy": [math.nan, 3.0], "nested": [], "arr": np.zeros(0), "none": None, "word": "usb",
+             "d": {}}]
+    path = tmp_path / sweep.RECORDS
+    sweep.append_records(path, recs[:1])
+    sweep.append_records(path, recs[1:])
+    got = sweep.read_records(path)
+    assert list(got[0]) == list(recs[0])
+    assert got[0]["ok"] is True and got[1]["ok"] is False
+    assert got[0]["x"] == 0.1 and got[1]["x"] == 1e-300
+    assert math.isnan(got[0]["nan"]) and got[1]["nan"] == 2.0
+    assert got[0]["inf"] == math.inf and got[1]["inf"] == -math.inf
+    assert got[0]["xy"] == [1.5, -2.0] and math.isnan(got[1]["xy"][0]) and got[1]["xy"][1] == 3.0
+    assert got[0]["nested"] == [[1, 2], [3]] and got[1]["nested"] == []
+    assert got[0]["arr"] == [0.0, 1.0, 2.0] and got[1]["arr"] == []
+    assert got[0]["none"] is None
+    assert got[0]["word"] == "nan" and got[1]["word"] == "usb"
+    assert got[0]["d"] == {"a": 1} and isinstance(got[0]["trial"], int)
+    assert path.read_text().count("trial") == 1
+    with pytest.raises(sweep.SweepError, match="extra fields"):
+        sweep.append_records(path, [{**recs[0], "more": 1}])
+
+
+def test_progress_without_tty_prints_a_line_per_chunk(tmp_path):
+    stream = io.StringIO()
+    sweep.run_sweep(_run_chunk(), _items(7), tmp_path, 3, False, KEY, stream=stream)
+    lines = stream.getvalue().splitlines()
+    assert [ln.split()[0] for ln in lines] == ["0/7", "3/7", "6/7", "7/7"]
+    assert "trials/s" in lines[-1] and "ETA" in lines[-1] and "\r" not in stream.getvalue()
+
+
+def test_wilson_known_values():
+    lo, hi = stats.wilson_ci(68, 100)
+    assert lo == pytest.approx(0.5834, abs=5e-4) and hi == pytest.approx(0.7633, abs=5e-4)
+    lo, hi = stats.wilson_ci(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=5e-4)
+    assert stats.wilson_ci(10, 10)[1] == 1.0
+    assert all(math.isnan(v) for v in stats.wilson_ci(0, 0))
+    with pytest.raises(ValueError):
+        stats.wilson_ci(5, 4)
+
+
+def test_mean_ci():
+    e = stats.mean_ci([1.0, 2.0, 3.0, None, math.nan])
+    assert e.n == 3 and e.value == 2.0
+    assert e.hi - e.value == pytest.approx(4.302653 / math.sqrt(3))  # t_{0.975, 2} * s / sqrt(n)
+    b1, b2 = stats.mean_ci(range(20), method="bootstrap"), stats.mean_ci(range(20), method="bootstrap")
+    assert b1 == b2 and b1.lo < 9.5 < b1.hi
+    one = stats.mean_ci([4.0])
+    assert one.n == 1 and one.value == 4.0 and math.isnan(one.lo)
+    assert stats.mean_ci([]).n == 0
+
+
+def test_summarize_toy_table():
+    recs = [{"target": t, "success": s, "offset_mm": o}
+            for t, s, o in [("usb", True, 1.0), ("usb", False, math.nan), ("hdmi", True, 2.0),
+                            ("hdmi", True, 3.0), ("usb", True, None)]]
+    spec = {"success_rate": ("rate", "success"), "offset_mm": "offset_mm",
+            "offset_ok": stats.Metric("offset_mm", "median", where="success")}
+    s = stats.summarize(recs, spec)
+    assert s["success_rate"]["value"] == 0.8 and s["success_rate"]["n"] == 5
+    assert s["success_rate"]["ci95"] == pytest.approx(list(stats.wilson_ci(4, 5, 1.959964)))
+    assert s["offset_mm"]["value"] == 2.0 and s["offset_mm"]["n"] == 3
+    assert s["offset_ok"]["value"] == 2.0 and s["offset_ok"]["n"] == 3
+    by = stats.summarize(recs, spec, by="target")
+    assert list(by) == ["hdmi", "usb"]
+    assert by["usb"]["success_rate"]["n"] == 3 and by["hdmi"]["offset_mm"]["value"] == 2.5
+    with pytest.raises(ValueError, match="allowed"):
+        stats.Metric("x", "mode")
+
+
+def _png(path) -> bool:
+    return path.is_file() and path.stat().st_size > 1000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plots_write_png(tmp_path):
+    recs = _sweep(tmp_path / "sweep", _run_chunk(), items=_items(40), chunk_size=16)
+    outlines = np.array([[[0, 0], [10, 0], [10, 5], [0, 5]], [[-10, -8], [-2, -8], [-2, 0], [-10, 0]]])
+    paths = [plots_sweep.contact_scatter(recs, outlines, tmp_path / "c.png", xy="contact_mm",
+                                         labels=["a", "b"]),
+             plots_sweep.success_by_target(recs, tmp_path / "s.png"),
+             plots_sweep.histograms(recs, ["offset_mm", "time_to_contact_s"], tmp_path / "h.png", by="success")]
+    table = [{"vth": v, "du": d, "seed": s, "rate": 0.1 * v + 0.001 * d + 0.01 * s}
+             for v in (1, 2, 4) for d in (100, 300) for s in range(2)]
+    paths += [plots_sweep.heatmap(table, "vth", "du", "rate", tmp_path / "m.png"),
+              plots_sweep.lines(table, "vth", "rate", "du", tmp_path / "l.png")]
+    assert all(_png(p) for p in paths)

@@ -192,9 +192,35 @@ def test_plots_write_png(tmp_path):
     paths = [plots_sweep.contact_scatter(recs, outlines, tmp_path / "c.png", xy="contact_mm",
                                          labels=["a", "b"]),
              plots_sweep.success_by_target(recs, tmp_path / "s.png"),
-             plots_sweep.histograms(recs, ["offset_mm", "time_to_contact_s"], tmp_path / "h.png", by="success")]
+             plots_sweep.histograms(recs, ["offset_mm", "time_to_contact_s"], tmp_path / "h.png",
+                                    by="success")]
     table = [{"vth": v, "du": d, "seed": s, "rate": 0.1 * v + 0.001 * d + 0.01 * s}
              for v in (1, 2, 4) for d in (100, 300) for s in range(2)]
     paths += [plots_sweep.heatmap(table, "vth", "du", "rate", tmp_path / "m.png"),
               plots_sweep.lines(table, "vth", "rate", "du", tmp_path / "l.png")]
     assert all(_png(p) for p in paths)
+
+
+def test_contact_scatter_with_real_socket_outlines(tmp_path):
+    from robot import camera, socketboard
+    rig = camera.load_rig()
+    outlines_mm = socketboard.socket_outlines(rig.scene) * 1e3  # world frame, metres -> mm
+    centres_mm = socketboard.socket_centres(rig.scene) * 1e3
+    assert outlines_mm.shape == (len(socketboard.SOCKETS), 4, 2)
+    assert np.allclose(outlines_mm.mean(1), centres_mm, atol=1.0)
+    recs = [{"success": k % 2 == 0, "contact_x_mm": float(c[0]) + k * 0.3, "contact_y_mm": float(c[1])}
+            for k, c in enumerate(np.repeat(centres_mm, 3, axis=0))]
+    path = plots_sweep.contact_scatter(recs, outlines_mm, tmp_path / "board.png", labels=socketboard.SOCKETS)
+    assert _png(path)
+
+
+class _Tty(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_on_a_tty_redraws_one_line(tmp_path):
+    stream = _Tty()
+    sweep.run_sweep(_run_chunk(), _items(7), tmp_path, 3, False, KEY, stream=stream)
+    text = stream.getvalue()
+    assert text.count("\r") == 4 and text.endswith("\n") and text.count("\n") == 1

@@ -124,6 +124,14 @@ def _read_rows(path: Path) -> tuple[list[str], list[list[str]]]:
     return rows[0], [r for r in rows[1:] if r]
 
 
+def _read_header(path: Path) -> list[str]:
+    """The header row alone, without reading the data rows (appends stay cheap on large files)."""
+    if not path.is_file():
+        return []
+    with path.open(newline="", encoding="utf-8") as f:
+        return next(csv.reader(f), [])
+
+
 def read_records(path: str | Path) -> list[dict]:
     """Read a records CSV written by `append_records` / `run_sweep` into a list of dicts.
 
@@ -176,7 +184,7 @@ def append_records(path: str | Path, records: Sequence[Mapping]) -> None:
     path = Path(path)
     if not records:
         return
-    header, _ = _read_rows(path)
+    header = _read_header(path)
     cols = _order_columns(header, records)
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")

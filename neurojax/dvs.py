@@ -5,7 +5,7 @@ the pixel's ON (or OFF) contrast threshold, events are emitted and the reference
 threshold per event (up to the refractory limit per sub-sample). Thresholds carry fixed per-pixel
 mismatch; the reference leaks down slowly (leak ON events); shot noise adds random events. Several
 camera sub-samples per bin stand in for continuous time. Polarity is dropped and events are binned
-per 20 ms (paper, Data Capture), then average-pooled to 80x80 and thresholded into binary spikes.
+per 20 ms (paper, Data Capture), then average-pooled to 80x80 and rate-coded into binary spikes (probability pooled / spike_saturation), so denser sockets drive the fields harder.
 Pooling is a pair of matrices (rows, cols), so the pooling choice is data, not a retrace.
 """
 from __future__ import annotations
@@ -33,7 +33,7 @@ class DVSConfig:
     n_sub: int = dataclasses.field(default=10, metadata=rng(1, 1000))
     pool: str = dataclasses.field(default="blocks", metadata=choices("blocks", "crop"))
     out_size: int = dataclasses.field(default=80, metadata=rng(1, 4096))
-    spike_threshold: float = dataclasses.field(default=2.0, metadata=rng(0.0, 1e4))
+    spike_saturation: float = dataclasses.field(default=60.0, metadata=rng(0.0, 1e4))
 
 
 class DVSParams(NamedTuple):
@@ -47,7 +47,7 @@ class DVSParams(NamedTuple):
     bin_s: jax.Array           # f32[] bin length, seconds (paper: 20 ms)
     pool_rows: jax.Array       # f32[out, H] average-pooling weights over image rows
     pool_cols: jax.Array       # f32[out, W] average-pooling weights over image columns
-    spike_threshold: jax.Array  # f32[] pooled mean events per pixel that makes an input spike
+    spike_saturation: jax.Array  # f32[] pooled mean events per pixel at which an input pixel always spikes
 
 
 class DVSState(NamedTuple):
@@ -87,7 +87,7 @@ def make_params(cfg: DVSConfig, height: int, width: int) -> DVSParams:
         c_on=f32(cfg.c_on), c_off=f32(cfg.c_off), mismatch_sigma=f32(cfg.mismatch_sigma),
         refractory_s=f32(cfg.refractory_ms * 1e-3), shot_rate_hz=f32(cfg.shot_rate_hz),
         leak_rate_hz=f32(cfg.leak_rate_hz), bin_s=f32(cfg.bin_ms * 1e-3), pool_rows=f32(rows),
-        pool_cols=f32(cols), spike_threshold=f32(cfg.spike_threshold))
+        pool_cols=f32(cols), spike_saturation=f32(cfg.spike_saturation))
 
 
 def init(key: jax.Array, params: DVSParams, log_i0: jax.Array) -> DVSState:
@@ -117,10 +117,12 @@ def _substep(params: DVSParams, s: DVSState, log_i: jax.Array, dt: jax.Array) ->
 
 def _finish(params: DVSParams, key: jax.Array, counts: jax.Array) -> tuple[jax.Array, jax.Array]:
     """Add one bin's shot noise to `counts` and pool them into binary input spikes bool[out, out]."""
+    k_shot, k_spike = jax.random.split(key)
     p_shot = 1.0 - jnp.exp(-params.shot_rate_hz * params.bin_s)
-    counts = counts + (jax.random.uniform(key, counts.shape) < p_shot).astype(jnp.int32)
+    counts = counts + (jax.random.uniform(k_shot, counts.shape) < p_shot).astype(jnp.int32)
     pooled = params.pool_rows @ counts.astype(jnp.float32) @ params.pool_cols.T
-    return counts, pooled >= params.spike_threshold
+    p_spike = jnp.clip(pooled / params.spike_saturation, 0.0, 1.0)
+    return counts, jax.random.uniform(k_spike, pooled.shape) < p_spike
 
 
 def step(params: DVSParams, state: DVSState, key: jax.Array,

@@ -121,7 +121,7 @@ def _halfplanes(poly: np.ndarray, grow: float = 0.0) -> tuple[np.ndarray, np.nda
 def _socket_parts(kind: str) -> tuple[np.ndarray, list[tuple[np.ndarray, float, float]]]:
     if kind == "usb":
         opening = _rect(12.0, 4.5)
-        strips = [(_rect(1.0, 0.6, x, 0.2), 0.0, _CONTACT) for x in (-3.75, -1.25, 1.25, 3.75)]
+        strips = [(_rect(1.0, 1.4, x, 0.9), 0.0, _CONTACT) for x in (-3.75, -1.25, 1.25, 3.75)]
         return opening, [(opening, 0.35, _METAL), (opening, 0.0, _CAVITY),
                          (_rect(10.0, 1.9, 0.0, 0.9), 0.0, _TONGUE), *strips]
     if kind == "ethernet":

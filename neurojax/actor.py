@@ -1,0 +1,47 @@
+"""Visual-servoing actor: five LIF Reset neurons [-z, -y, +y, +x, -x] reading the selective DNF.
+
+The weights are the paper's two directional fields (Figure 4): in the x field the left half of the
+image drives -x and the right half +x; in the y field the top drives +y and the bottom -y; a small
+disc around the point under the peg drives -z (and neither x nor y). The EB2 intention adds a
+constant drive so the neurons only reach threshold once the right socket is found.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from neurojax.components import Component, NeuronConfig
+from neurojax.config import rng
+from neurojax.connections import OneToAll, Sparse
+from neurojax.network import Connect
+
+DIRECTIONS = ("-z", "-y", "+y", "+x", "-x")
+
+
+@dataclasses.dataclass(frozen=True)
+class ActorConfig:
+    neuron: NeuronConfig
+    from_selective: int = dataclasses.field(default=2, metadata=rng(-256, 255))
+    from_eb2: int = dataclasses.field(default=37, metadata=rng(-256, 255))
+    z_centre: tuple[float, float] = (40.0, 40.0)  # (row, col) of the field point under the peg
+    z_radius: float = dataclasses.field(default=4.0, metadata=rng(0, 80))
+    stride: int = dataclasses.field(default=1, metadata=rng(1, 16))  # weight every stride-th pixel
+
+
+def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:
+    """int[5, H*W] weights from the selective DNF to the actor, in DIRECTIONS order."""
+    H, W = shape
+    r, c = np.mgrid[0:H, 0:W] + 0.5
+    r0, c0 = cfg.z_centre
+    z = np.hypot(r - r0, c - c0) <= cfg.z_radius
+    on = (np.mgrid[0:H, 0:W] % cfg.stride == 0).all(axis=0) & ~z
+    regions = [z, on & (r > r0), on & (r <= r0), on & (c > c0), on & (c <= c0)]
+    return np.stack([cfg.from_selective * m.reshape(-1) for m in regions]).astype(np.int32)
+
+
+def actor(cfg: ActorConfig, shape) -> Component:
+    return Component(
+        {"actor": cfg.neuron.spec(len(DIRECTIONS))},
+        (Connect("selective", "actor", Sparse(weights=direction_fields(cfg, shape))),
+         Connect("eb2_intention", "actor", OneToAll(weight=cfg.from_eb2))))

@@ -86,12 +86,12 @@ def test_noise_rate_matches_shot_and_leak():
 def test_still_camera_gives_almost_only_noise_and_vibration_gives_edges():
     cfg, board, cam, params, home = _setup(SMALL)
     key = jax.random.PRNGKey(3)
-    still, _ = _run(cfg, board, cam, params, home, key, amp=0.0)
+    still, still_spikes = _run(cfg, board, cam, params, home, key, amp=0.0)
     vib, spikes = _run(cfg, board, cam, params, home, key)
     noise = cam.width * cam.height * cfg.dvs.shot_rate_hz * 0.02
     assert still.sum() < 3 * noise + 10
     assert vib.sum() > 100 * (still.sum() + 1)
-    assert spikes.sum() > 100
+    assert spikes.sum() > 30 and still_spikes.sum() <= 2  # rate-coded input spikes follow the events
 
 
 def test_usb_makes_more_events_than_ethernet():

@@ -10,11 +10,11 @@ from neurojax.classifier.deploy import (LATENCY, Deployed, Weights, classify, cl
                                         float_params, load_deployed, load_weights, run_fixed, save,
                                         standalone_spec)
 from neurojax.classifier.scnn import SCNN, ModelConfig, spike
-from neurojax.classifier.train import predict_float, train
+from neurojax.classifier import train  # the module (train.train, train.predict_float)
 
 __all__ = [
     "ClassifierConfig", "EvalConfig", "TrainConfig", "load_config", "DataConfig", "make_dataset",
     "make_scenes", "LATENCY", "Deployed", "Weights", "classify", "classify_batch", "export",
     "float_params", "load_deployed", "load_weights", "run_fixed", "save", "standalone_spec", "SCNN",
-    "ModelConfig", "spike", "predict_float", "train",
+    "ModelConfig", "spike", "train",
 ]

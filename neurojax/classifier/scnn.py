@@ -8,7 +8,7 @@ network uses, so training sees the same decays. Pooling is a spike OR over each 
 binary spikes), which the deployed network does exactly with memoryless LIF neurons (deploy.py).
 
 Training is SLAYER-style: back-propagation through time of the LIF dynamics with the spike's
-derivative replaced by SLAYER's exponential surrogate alpha * exp(-beta |v - vth| / vth). Weights
+derivative replaced by a fast-sigmoid surrogate alpha / (1 + beta |v - vth| / vth)^2. Weights
 are fake-quantised on the forward pass (straight-through) to what deploy.py will put on Loihi:
 per layer scale s = round(254 / max|W|) (the threshold becomes vth_int = s), even integers in
 -256..254 (Lava's 8-bit mixed-sign weights), so the float model is the deployed one up to the
@@ -44,6 +44,7 @@ class ModelConfig:
     surrogate_alpha: float = dataclasses.field(default=1.0, metadata=rng(0.0, 100.0))
     surrogate_beta: float = dataclasses.field(default=3.0, metadata=rng(0.01, 100.0))
     quant_aware: bool = True
+    out_init_gain: float = dataclasses.field(default=0.3, metadata=rng(0.0, 10.0))  # dense 2 init std x gain
 
 
 @jax.custom_vjp
@@ -57,14 +58,18 @@ def _spike_fwd(x, alpha, beta):
 
 def _spike_bwd(res, g):
     x, alpha, beta = res
-    return g * alpha * jnp.exp(-beta * jnp.abs(x)), None, None
+    return g * alpha / (1 + beta * jnp.abs(x)) ** 2, None, None
 
 
 _spike.defvjp(_spike_fwd, _spike_bwd)
 
 
 def spike(x: jax.Array, alpha: float = 1.0, beta: float = 3.0) -> jax.Array:
-    """Heaviside(x) with SLAYER's exponential surrogate derivative alpha * exp(-beta |x|)."""
+    """Heaviside(x) with the surrogate derivative alpha / (1 + beta |x|)^2 (fast sigmoid).
+
+    Its heavy tail keeps gradients flowing to neurons far from threshold (SLAYER's exponential
+    alpha exp(-beta |x|) let the output neurons fall silent for good in the first few updates).
+    """
     return _spike(x, jnp.asarray(alpha, x.dtype), jnp.asarray(beta, x.dtype))
 
 
@@ -99,7 +104,8 @@ def lif_scan(a: jax.Array, du: float, dv: float, alpha: float, beta: float) -> j
 
 def or_pool(s: jax.Array) -> jax.Array:
     """2x2 stride-2 spike OR (max) over the last two axes."""
-    return lax.reduce_window(s, -jnp.inf, lax.max, (1,) * (s.ndim - 2) + (2, 2), (1,) * (s.ndim - 2) + (2, 2), "VALID")
+    *lead, h, w = s.shape
+    return s.reshape(*lead, h // 2, 2, w // 2, 2).max(axis=(-3, -1))
 
 
 class Layers(NamedTuple):
@@ -127,7 +133,9 @@ class SCNN(nn.Module):
         w1 = self.param("conv1", init, (c1, 1, 5, 5))
         w2 = self.param("conv2", init, (c2, c1, 3, 3))
         w3 = self.param("dense1", dinit, (cfg.hidden, c2 * n * n))
-        w4 = self.param("dense2", dinit, (cfg.n_classes, cfg.hidden))
+        oinit = nn.initializers.variance_scaling(2.0 * cfg.out_init_gain ** 2, "fan_in", "truncated_normal",
+                                                 in_axis=1, out_axis=0)
+        w4 = self.param("dense2", oinit, (cfg.n_classes, cfg.hidden))
         if cfg.quant_aware:
             w1, w2, w3, w4 = (fake_quant(w) for w in (w1, w2, w3, w4))
         du, dv = (cfg.du + 1) / 4096, cfg.dv / 4096

@@ -1,0 +1,184 @@
+"""Spiking socket classifier: deployed fixed network == numpy integer reference, training, data determinism."""
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from neurojax.classifier import config as cconfig
+from neurojax.classifier import data as cdata
+from neurojax.classifier import deploy, scnn, train
+from neurojax.network import NetworkSpec, build, run
+
+LAYERS = ("in", "c1", "p1", "c2", "p2", "fc1", "out")
+
+
+# ------------------------------------------------------------------ numpy reference (lava-semantics.md)
+def _decay(x, k):
+    p = x * (4096 - k)
+    return np.sign(p) * (np.abs(p) >> 12)
+
+
+def _lif(u, v, a, du, dv, vth):
+    """One bit-accurate Loihi LIF step (int64): returns spikes, u, v."""
+    x = _decay(u, du + 1) + (a << 6)
+    u = np.where(x > 2**23, x - 2**24, np.where(x <= -2**23, x + 2**24, x))
+    v = np.clip(_decay(v, dv) + u + 0, -(2**23 - 1), 2**23 - 1)
+    s = v > (vth << 6)
+    return s, u, np.where(s, 0, v)
+
+
+def _conv(x, k, stride, pad):
+    """Integer 2-D cross-correlation: x [C, H, W], k [O, C, kh, kw] -> [O, H', W'] (int64)."""
+    O, C, kh, kw = k.shape
+    xp = np.pad(x.astype(np.int64), ((0, 0), (pad, pad), (pad, pad)))
+    Ho = (xp.shape[1] - kh) // stride + 1
+    Wo = (xp.shape[2] - kw) // stride + 1
+    out = np.zeros((O, Ho, Wo), np.int64)
+    for i in range(kh):
+        for j in range(kw):
+            patch = xp[:, i:i + stride * Ho:stride, j:j + stride * Wo:stride]   # [C, Ho, Wo]
+            out += np.einsum("oc,chw->ohw", k[:, :, i, j].astype(np.int64), patch)
+    return out
+
+
+def reference(weights: deploy.Weights, events: np.ndarray) -> dict:
+    """Spikes of every layer for events bool[T, 40, 40] over T + 7 steps, by plain numpy."""
+    m = weights.model
+    w1, w2, w3, w4 = (np.asarray(w, np.int64) for w in weights.w)
+    c1, c2 = m.channels
+    n = m.size
+    shapes = {"in": (1, n, n), "c1": (c1, n, n), "p1": (c1, n // 2, n // 2), "c2": (c2, n // 2, n // 2),
+              "p2": (c2, n // 4, n // 4), "fc1": (m.hidden,), "out": (m.n_classes,)}
+    relay = (4095, 4095, 0)
+    par = {"in": relay, "c1": (m.du, m.dv, weights.vth[0]), "p1": relay, "c2": (m.du, m.dv, weights.vth[1]),
+           "p2": relay, "fc1": (m.du, m.dv, weights.vth[2]), "out": (m.du, m.dv, weights.vth[3])}
+    pool = lambda s: s.reshape(s.shape[0], s.shape[1] // 2, 2, s.shape[2] // 2, 2).sum(axis=(2, 4))  # noqa: E731
+    u = {k: np.zeros(s, np.int64) for k, s in shapes.items()}
+    v = {k: np.zeros(s, np.int64) for k, s in shapes.items()}
+    s = {k: np.zeros(sh, bool) for k, sh in shapes.items()}
+    ext = np.zeros((1, n, n), np.int64)
+    T = events.shape[0]
+    rec = {k: [] for k in shapes}
+    for t in range(T + deploy.LATENCY):
+        a = {"in": ext,                                          # every connection: last step's spikes
+             "c1": _conv(s["in"], w1, 1, 2), "p1": pool(s["c1"].astype(np.int64)),
+             "c2": _conv(s["p1"], w2, 1, 1), "p2": pool(s["c2"].astype(np.int64)),
+             "fc1": w3 @ s["p2"].reshape(-1).astype(np.int64), "out": w4 @ s["fc1"].astype(np.int64)}
+        for k in shapes:
+            s[k], u[k], v[k] = _lif(u[k], v[k], a[k], *par[k])
+            rec[k].append(s[k].copy())
+        ext = (events[t] if t < T else np.zeros((n, n), bool)).astype(np.int64)[None]
+    return {k: np.stack(r) for k, r in rec.items()}
+
+
+def _random_weights(seed: int = 0) -> deploy.Weights:
+    cfg = scnn.ModelConfig()
+    p = scnn.SCNN(cfg).init(jax.random.PRNGKey(seed), jnp.zeros((1, 2, cfg.size, cfg.size)))
+    return deploy.export(p, cfg)
+
+
+def _events(seed: int, T: int = 8, rate: float = 0.2) -> np.ndarray:
+    g = np.random.default_rng(seed)
+    x = g.uniform(size=(T, 40, 40)) < rate
+    x[:, :8] = False          # structure: empty borders, like a gated socket
+    x[:, -8:] = False
+    return x
+
+
+@pytest.mark.parametrize("which", ["random", "shipped"])
+def test_deployed_matches_numpy_reference(which, tmp_path):
+    if which == "shipped":
+        if not deploy.DEFAULT_PATH.is_file():
+            pytest.skip("no shipped classifier.npz")
+        w = deploy.load_weights()
+    else:
+        w = _random_weights(3)
+    path = tmp_path / "w.npz"
+    deploy.save(w, path)
+    w = deploy.load_weights(path)
+    ev = np.stack([_events(1), _events(2, rate=0.4)])
+    probes = tuple(f"cls_{k}.s" for k in LAYERS)
+    got = deploy.run_fixed(ev, path, probes)
+    for b in range(len(ev)):
+        ref = reference(w, ev[b])
+        for k in LAYERS:
+            np.testing.assert_array_equal(got[f"cls_{k}.s"][b].reshape(ref[k].shape), ref[k], err_msg=k)
+        assert ref["c1"].any() and ref["fc1"].any()
+    cls, counts = deploy.classify(ev[0], path)
+    assert cls == int(np.argmax(counts)) and counts.shape == (4,)
+    np.testing.assert_array_equal(counts, reference(w, ev[0])["out"].sum(0))
+
+
+def test_deployed_fixed_tracks_float_model(tmp_path):
+    """The float SCNN with the dequantised weights is the fixed network shifted by LATENCY (to rounding)."""
+    w = _random_weights(5)
+    path = tmp_path / "w.npz"
+    deploy.save(w, path)
+    w = deploy.load_weights(path)
+    ev = np.stack([_events(7, T=12)])
+    got = deploy.run_fixed(ev, path, tuple(f"cls_{k}.s" for k in LAYERS))
+    model = scnn.SCNN(dataclasses.replace(w.model, quant_aware=False))
+    layers = model.apply(deploy.float_params(w), jnp.asarray(ev, jnp.float32), all_layers=True)
+    for i, k in enumerate(LAYERS[1:]):
+        f = np.asarray(layers[i])[0]
+        d = got[f"cls_{k}.s"][0].reshape((-1,) + f.shape[1:])[i + 2:i + 2 + f.shape[0]]
+        assert np.mean(f != d) < 0.01, k
+
+
+def test_pipeline_embedding():
+    """load_deployed adds to a larger network fed by a (40, 40) population; latency is 7 steps."""
+    from neurojax.neurons.spec import LIF
+
+    w = _random_weights(1)
+    d = deploy.load_deployed("gated", weights=w)
+    pops = {"gated": LIF((40, 40), du=4095, dv=4095, vth=0), **d.populations}
+    from neurojax.connections import OneToOne
+    from neurojax.network import Connect
+    spec = NetworkSpec(pops, (Connect("ev", "gated", OneToOne(weight=1)),) + d.connections,
+                       inputs={"ev": (1600,)}, probes=("gated.s", d.output + ".s"))
+    net = build(spec)
+    ev = np.zeros((12, 1600), bool)
+    ev[0] = _events(4, T=1).reshape(-1)
+    _, out = run(net, net.params, net.state, {"ev": jnp.asarray(ev)})
+    first_gated = int(np.argmax(np.asarray(out["gated.s"]).reshape(12, -1).any(1)))
+    first_out = np.nonzero(np.asarray(out[d.output + ".s"]).any(1))[0]
+    assert d.output == "cls_out" and d.input == "cls_in" and d.latency == 7
+    if first_out.size:
+        assert first_out[0] - first_gated >= d.latency
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    cfg = dataclasses.replace(cdata.DataConfig(), bins=3)
+    return cfg, cdata.make_dataset(cfg, [11, 12])
+
+
+def test_data_deterministic(tiny):
+    cfg, (x, y) = tiny
+    assert x.shape == (8, 3, 40, 40) and x.dtype == bool
+    np.testing.assert_array_equal(y, [0, 1, 2, 3] * 2)
+    x2, _ = cdata.make_dataset(cfg, [12, 13])         # scene 12 in another chunk position
+    np.testing.assert_array_equal(x[4:], x2[:4])
+    assert x.sum() > 0
+    assert not set(cdata.train_seeds(0, 1000)) & set(cdata.held_out_seeds(0, 1000))
+    assert cdata.train_seeds(99, 10).max() < cdata.HELD_OUT_BASE <= cdata.held_out_seeds(0, 1).min()
+
+
+def test_training_end_to_end(tiny, tmp_path):
+    _, (x, y) = tiny
+    cfg = cconfig.load_config(None, ["train.epochs=1", "train.batch=4", "model.hidden=32", "data.bins=3"])
+    params, hist = train.train(cfg, x, y, log=lambda s: None)
+    assert len(hist) == 1 and np.isfinite(hist[0]["loss"])
+    w = deploy.export(params, cfg.model, {"test": True})
+    deploy.save(w, tmp_path / "w.npz")
+    cls, counts = deploy.classify_batch(x[:2], tmp_path / "w.npz")
+    assert cls.shape == (2,) and counts.shape == (2, 4)
+
+
+def test_config_rejects_unknown_key():
+    with pytest.raises(ValueError, match="valid keys"):
+        cconfig.load_config(None, ["model.chanels=[4, 8]"])

@@ -14,6 +14,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "verify-lava": ("neurojax.commands.verify_lava", "check neurojax against Lava trace files"),
     "loihi": ("neurojax.commands.loihi", "Loihi 2 resource, partition, energy and latency estimate"),
     "camera": ("neurojax.commands.camera", "render the socketboard and DVS event frames at the home pose"),
+    "trials": ("neurojax.commands.trials", "closed-loop robot trials (search, visual servoing to contact), summary and plots"),
 }
 
 

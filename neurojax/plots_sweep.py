@@ -95,7 +95,7 @@ def success_by_target(records: Sequence[Mapping], path: str | Path, target: str 
     fig, (ax,) = _figure(width=max(4.0, 1.2 * len(names) + 2))
     x = np.arange(len(names))
     ax.bar(x, np.nan_to_num(val), color="tab:blue", alpha=0.8)
-    ax.errorbar(x, val, yerr=np.nan_to_num([val - lo, hi - val]), fmt="none", ecolor="k", capsize=4)
+    ax.errorbar(x, val, yerr=np.clip(np.nan_to_num([val - lo, hi - val]), 0, None), fmt="none", ecolor="k", capsize=4)
     for xi, e in zip(x, est):
         ax.annotate(f"n={e['n']}", (xi, 1.02), ha="center", fontsize=8)
     ax.set_xticks(x, names)

@@ -77,6 +77,12 @@ def _run(pipe: Pipeline):
     return jax.jit(partial(run, pipe.net))
 
 
+def _window(s: np.ndarray, n: int = 5) -> np.ndarray:
+    """Spikes summed over the last n steps (fields whose v is reset every step show spikes instead)."""
+    c = np.cumsum(s.astype(np.int32), axis=0)
+    return c - np.concatenate([np.zeros((n,) + c.shape[1:], c.dtype), c[:-n]])
+
+
 def moments(tl: dict) -> list[tuple[str, int]]:
     """The key steps of a timeline, for raster snapshots."""
     m = [("first DNF spike", tl["first_dnf_spike_step"]), ("peak formed", tl["peak_formed_step"])]
@@ -132,7 +138,9 @@ def run_and_report(cfg, out: Path) -> dict:
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     np.savez_compressed(out / "traces.npz", **{f"spikes/{k}": v for k, v in spikes.items()},
                         **{f"v/{k}": v for k, v in volts.items()}, **{"spikes/events": np.asarray(events)})
-    raster(spikes, volts, moments(tl), out / "raster.png",
+    images = {"input": _window(spikes["input"]), "selective": volts["selective"],
+              "memory": volts["memory"], "gated": _window(spikes["gated"])}
+    raster(spikes, images, moments(tl), out / "raster.png",
            title=f"neurojax pipeline, target {cfg.run.target}, {cfg.run.numerics} numerics, seed {cfg.run.seed}")
     return {"summary": summary, "timeline": tl, "text": describe(tl, cfg.run.target) +
             f"\nwrote {out}/summary.json, raster.png, traces.npz"}

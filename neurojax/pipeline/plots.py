@@ -5,17 +5,17 @@ from pathlib import Path
 
 import numpy as np
 
-ROWS = ("input", "selective", "inhibitor", "memory", "select", "gated", "cls_out", "readout", "match",
+ROWS = ("input", "selective", "inhibitor", "memory", "gate", "select", "gated", "cls_out", "readout", "match",
         "nonmatch", "eb1_intention", "eb1_cos", "eb1_cod", "precondition", "eb2_intention", "eb2_cos",
         "actor")
 
 
-def raster(spikes: dict[str, np.ndarray], voltages: dict[str, np.ndarray], moments: list[tuple[str, int]],
+def raster(spikes: dict[str, np.ndarray], images: dict[str, np.ndarray], moments: list[tuple[str, int]],
            path: str | Path, title: str = "") -> Path:
-    """Spike count per step of every component (a row each) and v snapshots of the fields at `moments`.
+    """Spike count per step of every component (a row each) and snapshots of the fields at `moments`.
 
-    spikes: name -> bool[T, ...]; voltages: field name -> int[T, H, W]; moments: (label, step) pairs,
-    steps 1-based, each drawn as a vertical line and a field snapshot below.
+    spikes: name -> bool[T, ...]; images: field name -> [T, H, W] (v of the DNFs, recent spike counts
+    of the input and gated fields); moments: (label, step) pairs, 1-based, drawn as lines and snapshots.
     """
     import matplotlib
     matplotlib.use("Agg")
@@ -24,7 +24,7 @@ def raster(spikes: dict[str, np.ndarray], voltages: dict[str, np.ndarray], momen
     rows = [r for r in ROWS if r in spikes]
     T = spikes[rows[0]].shape[0]
     snaps = [(label, t) for label, t in moments if t is not None and 1 <= t <= T][:7]
-    fields = [f for f in ("input", "selective", "memory", "gated") if f in voltages]
+    fields = [f for f in ("input", "selective", "memory", "gated") if f in images]
     fig = plt.figure(figsize=(14, 6 + 1.6 * len(fields)), dpi=110)
     grid = fig.add_gridspec(1 + len(fields), max(len(snaps), 1), height_ratios=[6] + [1.6] * len(fields))
     ax = fig.add_subplot(grid[0, :])
@@ -46,7 +46,7 @@ def raster(spikes: dict[str, np.ndarray], voltages: dict[str, np.ndarray], momen
     for r, field in enumerate(fields):
         for c, (label, step) in enumerate(snaps):
             a = fig.add_subplot(grid[1 + r, c])
-            v = voltages[field][step - 1]
+            v = images[field][step - 1]
             a.imshow(v, cmap="magma", interpolation="nearest", vmin=min(v.min(), 0), vmax=max(v.max(), 1))
             a.set_xticks([])
             a.set_yticks([])

@@ -1,0 +1,136 @@
+"""Each pipeline component alone, on synthetic inputs, with the parameters of configs/paper.toml."""
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from neurojax.actor import DIRECTIONS, actor
+from neurojax.circuits import circuits
+from neurojax.components import Component, NeuronConfig, merge
+from neurojax.connections import AllToOne, OneToOne
+from neurojax.dnf import memory, selective
+from neurojax.network import Connect, NetworkSpec, build, run
+from neurojax.nsm import nsm
+from neurojax.pipeline import load_config
+from neurojax.relational import gating
+
+CFG = load_config()
+RELAY = NeuronConfig(model="lif", du=4095, dv=4095, vth=0)  # spikes exactly where its input is on
+
+
+def relay(name, src, shape):
+    return Component({name: RELAY.spec(shape)}, (Connect(src, name, OneToOne(weight=1)),))
+
+
+def simulate(comp, inputs, probes, steps):
+    shapes = {k: np.asarray(v).shape[1:] for k, v in inputs.items()}
+    net = build(NetworkSpec(comp.populations, comp.connections, inputs=shapes,
+                            probes=tuple(f"{p}.s" for p in probes)))
+    _, out = run(net, net.params, net.state, {k: jnp.asarray(v) for k, v in inputs.items()}, steps)
+    return {p: np.asarray(out[f"{p}.s"]) for p in probes}
+
+
+def blobs(T, rates, seed=0):
+    """Events bool[T, 80, 80]: a 6x10 blob per quadrant centre, each pixel on with its quadrant's rate."""
+    rng = np.random.default_rng(seed)
+    ev = np.zeros((T, 80, 80), bool)
+    for (r, c), p in zip([(60, 60), (60, 20), (20, 20), (20, 60)], rates):
+        ev[:, r - 3:r + 3, c - 5:c + 5] = rng.random((T, 6, 10)) < p
+    return ev
+
+
+def dnf_core(cfg=CFG):
+    return merge(relay("input", "events", (80, 80)),
+                 selective(cfg.selective, cfg.inhibitor, "input", (80, 80)), memory(cfg.memory, (80, 80)))
+
+
+def test_selective_peak_forms_on_the_densest_blob_only():
+    out = simulate(dnf_core(), {"events": blobs(60, [0.5, 0.15, 0.3, 0.25])}, ["selective", "inhibitor"], 60)
+    late = out["selective"][30:].sum(axis=0)
+    assert late[55:66, 53:68].sum() > 0.95 * late.sum() > 0  # the USB (bottom-right) blob
+    assert out["inhibitor"][20:].any()
+
+
+def test_inhibitor_needs_more_than_ten_field_spikes():
+    """LIF Reset with vth 10: v = 64 a must exceed 640, so it fires on 11 or more spikes of one step."""
+    comp = merge(relay("sel", "x", (20,)),
+                 Component({"inh": CFG.inhibitor.neuron.spec(1)},
+                           (Connect("sel", "inh", AllToOne(weight=CFG.inhibitor.from_selective)),)))
+    x = np.zeros((6, 20), bool)
+    x[0, :10] = True
+    x[2, :11] = True
+    out = simulate(comp, {"x": x}, ["inh"], 6)["inh"][:, 0]
+    assert out.tolist() == [False, False, False, False, True, False]
+
+
+def test_memory_keeps_a_bump_after_the_peak_is_gone():
+    comp = merge(relay("selective", "x", (80, 80)), memory(CFG.memory, (80, 80)))
+    x = np.zeros((80, 80, 80), bool)
+    x[:20, 38:43, 38:43] = True
+    out = simulate(comp, {"x": x}, ["memory"], 80)["memory"]
+    assert out[70:, 36:45, 36:45].any() and not out[70:, :30].any()
+
+
+def test_gate_passes_only_the_selected_socket():
+    shape = (80, 80)
+    ev = blobs(30, [0.5, 0.5, 0.5, 0.5])
+    peak = np.zeros((30, 80, 80), bool)
+    peak[:, 59:62, 58:62] = True  # a small peak on the bottom-right socket
+    comp = merge(relay("input", "events", shape), relay("selective", "peak", shape),
+                 gating(CFG.relational, "input", shape))
+    out = simulate(comp, {"events": ev, "peak": peak}, ["select", "gated"], 30)
+    sel = out["select"][5:].sum(axis=0)
+    assert sel[40:, 40:].sum() > 0 and sel[:40].sum() == 0 and sel[40:, :40].sum() == 0
+    assert sel[57:63, 55:65].sum() >= 0.9 * ev[5:29, 57:63, 55:65].sum() * 0.9  # the whole socket passes
+    g = out["gated"][5:].sum(axis=0)
+    assert g[17:23, 15:25].sum() > 0 and g.sum() == g[17:23, 15:25].sum()
+
+
+@pytest.mark.parametrize("cls, user", [(0, 0), (1, 0), (2, 3), (3, 3)])
+def test_circuits_truth_table(cls, user):
+    comp = merge(relay("cls", "c", 4), circuits(CFG.circuits, "cls", "user", 4))
+    c = np.zeros((4, 4), bool)
+    c[1, cls] = True
+    u = np.tile(np.eye(4, dtype=bool)[user], (4, 1))
+    out = simulate(comp, {"c": c, "user": u}, ["match", "nonmatch"], 4)
+    assert out["match"].sum() == (cls == user) and out["nonmatch"].sum() == (cls != user)
+    assert not (out["match"] | out["nonmatch"])[:, [k for k in range(4) if k != cls]].any()
+
+
+def nsm_net(match_steps=(), nonmatch_steps=(), T=120):
+    comp = merge(relay("match", "m", 4), relay("nonmatch", "n", 4),
+                 Component({"selective": RELAY.spec((80, 80))}, ()), nsm(CFG.nsm, "contact"))
+    m, n = np.zeros((T, 4), bool), np.zeros((T, 4), bool)
+    m[list(match_steps), 0] = True
+    n[list(nonmatch_steps), 1] = True
+    return simulate(comp, {"m": m, "n": n, "contact": np.zeros((T, 1), bool)},
+                    ["eb1_intention", "eb1_cos", "eb1_cod", "precondition", "eb2_intention"], T)
+
+
+def test_nsm_starts_in_search_and_moves_to_servoing_on_a_match():
+    idle = nsm_net()
+    assert idle["eb1_intention"][1:].all() and idle["precondition"][5:].all()
+    assert not idle["eb2_intention"][20:].any() and not idle["eb1_cos"].any()
+    out = nsm_net(match_steps=range(40, 60, 3))
+    cos = np.flatnonzero(out["eb1_cos"][:, 0])
+    assert cos.size and cos[0] == 42  # match relay at index 41, CoS one hop later
+    assert not out["precondition"][cos[0] + 2:cos[0] + 10].any()
+    assert out["eb2_intention"][cos[0] + 2:cos[0] + 25].any()
+
+
+def test_cod_is_refractory_for_fifty_steps():
+    out = nsm_net(nonmatch_steps=range(10, 110))
+    assert np.flatnonzero(out["eb1_cod"][:, 0]).tolist() == [12, 63]  # then frozen 50 steps, again at +51
+
+
+def test_actor_points_to_the_peak_only_with_the_eb2_intention():
+    shape = (80, 80)
+    T = 12
+    peak = np.zeros((T, 80, 80), bool)
+    peak[:, 58:62, 58:62] = True  # bottom-right of the image
+    eb2 = np.zeros((T, 1), bool)
+    eb2[6:] = True
+    comp = merge(relay("selective", "p", shape), relay("eb2_intention", "e", 1), actor(CFG.actor, shape))
+    out = simulate(comp, {"p": peak, "e": eb2}, ["actor"], T)["actor"]
+    assert not out[:7].any()
+    assert out[8:].any(axis=0).astype(int).tolist() == [0, 1, 0, 1, 0]
+    assert DIRECTIONS == ("-z", "-y", "+y", "+x", "-x")

@@ -4,7 +4,8 @@ Loss: SLAYER's spike-rate loss, the mean squared error between each output neuro
 over the T bins and its target (true class `true_rate`, others `false_rate`). Gradients flow
 through time (BPTT of the LIF scans) with the surrogate spike derivative of scnn.spike.
 Optimiser: Adam, lr 1e-3, batch 16 (paper, Classification). Deterministic from `train.seed`:
-parameter init PRNGKey(seed), batch order default_rng(seed), scenes data.train_seeds(seed, n).
+parameter init PRNGKey(seed), batch order and on-the-fly augmentation (shift up to +-shift_px,
+event dropout) default_rng(seed), scenes data.train_seeds(seed, n).
 """
 from __future__ import annotations
 
@@ -26,6 +27,20 @@ def rate_loss(out: jax.Array, y: jax.Array, true_rate: float, false_rate: float)
     rate = out.mean(axis=1)
     target = jnp.where(jax.nn.one_hot(y, out.shape[-1]) > 0, true_rate, false_rate)
     return jnp.mean((rate - target) ** 2)
+
+
+def jitter_batch(g: np.random.Generator, x: np.ndarray, shift_px: int, dropout: float) -> np.ndarray:
+    """On-the-fly augmentation: shift each sample by up to +-shift_px (zero fill), drop events."""
+    out = np.zeros_like(x)
+    H, W = x.shape[-2:]
+    for i in range(len(x)):
+        dy, dx = g.integers(-shift_px, shift_px + 1, 2)
+        ys, yd = slice(max(-dy, 0), H - max(dy, 0)), slice(max(dy, 0), H - max(-dy, 0))
+        xs, xd = slice(max(-dx, 0), W - max(dx, 0)), slice(max(dx, 0), W - max(-dx, 0))
+        out[i, :, yd, xd] = x[i, :, ys, xs]
+    if dropout > 0:
+        out &= g.uniform(size=out.shape) >= g.uniform(0, dropout, (len(x),) + (1,) * (x.ndim - 1))
+    return out
 
 
 def make_train_data(cfg: ClassifierConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -84,7 +99,8 @@ def train(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, log: Callable[[st
         losses, correct = [], 0
         for b in range(nb):
             idx = perm[b * tc.batch:(b + 1) * tc.batch]
-            params, opt_state, loss, c = step(params, opt_state, jnp.asarray(x[idx], jnp.float32),
+            xb = jitter_batch(order_rng, x[idx], tc.shift_px, tc.dropout)
+            params, opt_state, loss, c = step(params, opt_state, jnp.asarray(xb, jnp.float32),
                                               jnp.asarray(y[idx]))
             losses.append(float(loss))
             correct += int(c)

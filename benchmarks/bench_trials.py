@@ -1,0 +1,86 @@
+"""Closed-loop trial-steps per second (DVS + pipeline + arm, one 20 ms control step = one trial-step).
+
+Usage:
+  python benchmarks/bench_trials.py --backend native --batch 8 --steps 100     # this CPU
+  python benchmarks/bench_trials.py --backend mjx --batch 256 --steps 200 --rig full   # GPU (lead)
+  python benchmarks/bench_trials.py --backend native --batch 8 --sweep 8 --steps 500   # sweep wall time
+Prints one JSON line. Compile time is reported apart; every timing ends with the device synchronised
+(native: host numpy results each step; mjx: block_until_ready). native: the first run (compile + run)
+minus the second identical run is the compile time. mjx: AOT lower/compile, then the timed call.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from neurojax.commands import trials as cmd  # noqa: E402
+from robot import trial  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--backend", choices=["native", "mjx"], default="native")
+    ap.add_argument("--batch", type=int, default=8)
+    ap.add_argument("--steps", type=int, default=100, help="control steps per trial (time limit)")
+    ap.add_argument("--rig", choices=["cpu", "full"], default="cpu")
+    ap.add_argument("--sweep", type=int, default=0, metavar="N", help="also time a full N-trial sweep (run_sweep)")
+    ap.add_argument("--energy", action="store_true", help="include the per-trial energy estimate in the sweep")
+    ap.add_argument("--set", action="extend", nargs="+", default=[])
+    a = ap.parse_args()
+    dt = 0.02
+    args = argparse.Namespace(backend=a.backend, rig=a.rig, set=a.set, robot_config=None, config=None,
+                              numerics=None, time_limit=a.steps * dt)
+    t = time.perf_counter()
+    loop, info = cmd.build(args)
+    build_s = time.perf_counter() - t
+    seeds = list(range(a.batch))
+    targets = [loop.pipe.classes[i % 4] for i in seeds]
+    res = {"backend": a.backend, "rig": info["rig"], "batch": a.batch, "steps": loop.steps,
+           "device": str(jax.devices()[0]), "cpu_count": os.cpu_count(), "build_s": round(build_s, 2)}
+    if a.backend == "native":
+        t = time.perf_counter()
+        trial.run_native(loop, seeds, targets)
+        first = time.perf_counter() - t
+        t = time.perf_counter()
+        log = trial.run_native(loop, [s + 1000 for s in seeds], targets)
+        run_s = time.perf_counter() - t
+        done = int(log.active.sum())
+        res.update(compile_s=round(first - run_s, 2), run_s=round(run_s, 3), trial_steps=done,
+                   trial_steps_per_s=round(done / run_s, 1), physics_steps_per_s=round(done * 10 / run_s, 1))
+    else:
+        keys = jnp.stack([jax.random.PRNGKey(s) for s in seeds])
+        user = jnp.asarray(np.stack([loop.pipe.user_input(x) for x in targets]))
+        t = time.perf_counter()
+        compiled = trial._mjx_batch.lower(loop, loop.steps, keys, user).compile()
+        compile_s = time.perf_counter() - t
+        t = time.perf_counter()
+        jax.block_until_ready(compiled(keys, user))
+        run_s = time.perf_counter() - t
+        n = a.batch * loop.steps
+        res.update(compile_s=round(compile_s, 2), run_s=round(run_s, 3), trial_steps=n,
+                   trial_steps_per_s=round(n / run_s, 1), physics_steps_per_s=round(n * 10 / run_s, 1))
+    if a.sweep:
+        from neurojax import sweep
+        energy = trial.make_energy_model(loop.pipe.net) if a.energy else None
+        items = cmd.make_items(a.sweep, "random", 0, loop.pipe.classes)
+        with tempfile.TemporaryDirectory() as d:
+            t = time.perf_counter()
+            recs = sweep.run_sweep(cmd.chunk_runner(loop, energy), items, d, chunk_size=a.batch, resume=False,
+                                   key_fields=("trial",), progress=False)
+            res.update(sweep_trials=a.sweep, sweep_wall_s=round(time.perf_counter() - t, 2),
+                       sweep_trial_steps=int(sum(r["steps"] for r in recs)), sweep_energy=bool(a.energy))
+    print(json.dumps(res))
+
+
+if __name__ == "__main__":
+    main()

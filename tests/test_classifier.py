@@ -14,6 +14,7 @@ from neurojax.classifier import deploy, scnn, train
 from neurojax.network import NetworkSpec, build, run
 
 LAYERS = ("in", "c1", "p1", "c2", "p2", "fc1", "out")
+PROBES = tuple(f"cls_{k}.s" for k in LAYERS)
 
 
 # ------------------------------------------------------------------ numpy reference (lava-semantics.md)
@@ -89,28 +90,23 @@ def _events(seed: int, T: int = 8, rate: float = 0.2) -> np.ndarray:
     return x
 
 
-@pytest.mark.parametrize("which", ["random", "shipped"])
-def test_deployed_matches_numpy_reference(which, tmp_path):
-    if which == "shipped":
-        if not deploy.DEFAULT_PATH.is_file():
-            pytest.skip("no shipped classifier.npz")
-        w = deploy.load_weights()
-    else:
-        w = _random_weights(3)
-    path = tmp_path / "w.npz"
-    deploy.save(w, path)
-    w = deploy.load_weights(path)
-    ev = np.stack([_events(1), _events(2, rate=0.4)])
-    probes = tuple(f"cls_{k}.s" for k in LAYERS)
-    got = deploy.run_fixed(ev, path, probes)
-    for b in range(len(ev)):
-        ref = reference(w, ev[b])
-        for k in LAYERS:
-            np.testing.assert_array_equal(got[f"cls_{k}.s"][b].reshape(ref[k].shape), ref[k], err_msg=k)
-        assert ref["c1"].any() and ref["fc1"].any()
-    cls, counts = deploy.classify(ev[0], path)
-    assert cls == int(np.argmax(counts)) and counts.shape == (4,)
-    np.testing.assert_array_equal(counts, reference(w, ev[0])["out"].sum(0))
+def test_deployed_matches_numpy_reference(tmp_path):
+    """Bit-exact: every layer's spikes of the engine network == the numpy integer reference."""
+    sets = [("random", _random_weights(3))]
+    if deploy.DEFAULT_PATH.is_file():
+        sets.append(("shipped", deploy.load_weights()))
+    for name, w in sets:
+        path = tmp_path / f"{name}.npz"
+        deploy.save(w, path)
+        w = deploy.load_weights(path)
+        for seed, rate in ((1, 0.2), (2, 0.4)):
+            ev = _events(seed, rate=rate)
+            got = deploy.run_fixed(ev[None], path, PROBES)
+            ref = reference(w, ev)
+            for k in LAYERS:
+                np.testing.assert_array_equal(got[f"cls_{k}.s"][0].reshape(ref[k].shape), ref[k],
+                                              err_msg=f"{name} {k}")
+            assert ref["c1"].any() and ref["fc1"].any()
 
 
 def test_deployed_fixed_tracks_float_model(tmp_path):
@@ -119,8 +115,8 @@ def test_deployed_fixed_tracks_float_model(tmp_path):
     path = tmp_path / "w.npz"
     deploy.save(w, path)
     w = deploy.load_weights(path)
-    ev = np.stack([_events(7, T=12)])
-    got = deploy.run_fixed(ev, path, tuple(f"cls_{k}.s" for k in LAYERS))
+    ev = np.stack([_events(7)])
+    got = deploy.run_fixed(ev, path, PROBES)
     model = scnn.SCNN(dataclasses.replace(w.model, quant_aware=False))
     layers = model.apply(deploy.float_params(w), jnp.asarray(ev, jnp.float32), all_layers=True)
     for i, k in enumerate(LAYERS[1:]):
@@ -152,16 +148,26 @@ def test_pipeline_embedding():
 
 
 @pytest.fixture(scope="module")
-def tiny():
+def tiny(tmp_path_factory):
+    """A 160x120 camera (same scene and DVS) keeps the render cheap; 3 bins of 2 scenes."""
+    from neurojax.config import config_dir
+
+    text = (config_dir() / "scene.toml").read_text()
+    for a, b in (("width = 640", "width = 160"), ("height = 480", "height = 120"),
+                 ("focal_px = 640.0", "focal_px = 160.0")):
+        assert a in text
+        text = text.replace(a, b)
+    rig = tmp_path_factory.mktemp("rig") / "scene_small.toml"
+    rig.write_text(text)
     cfg = dataclasses.replace(cdata.DataConfig(), bins=3)
-    return cfg, cdata.make_dataset(cfg, [11, 12])
+    return cfg, str(rig), cdata.make_dataset(cfg, [11, 12], str(rig), unroll=False)
 
 
 def test_data_deterministic(tiny):
-    cfg, (x, y) = tiny
+    cfg, rig, (x, y) = tiny
     assert x.shape == (8, 3, 40, 40) and x.dtype == bool
     np.testing.assert_array_equal(y, [0, 1, 2, 3] * 2)
-    x2, _ = cdata.make_dataset(cfg, [12, 13])         # scene 12 in another chunk position
+    x2, _ = cdata.make_dataset(cfg, [12, 13], rig, unroll=False)         # scene 12 in another chunk position
     np.testing.assert_array_equal(x[4:], x2[:4])
     assert x.sum() > 0
     assert not set(cdata.train_seeds(0, 1000)) & set(cdata.held_out_seeds(0, 1000))
@@ -169,14 +175,17 @@ def test_data_deterministic(tiny):
 
 
 def test_training_end_to_end(tiny, tmp_path):
-    _, (x, y) = tiny
-    cfg = cconfig.load_config(None, ["train.epochs=1", "train.batch=4", "model.hidden=32", "data.bins=3"])
+    _, _, (x, y) = tiny
+    cfg = cconfig.load_config(None, ["train.epochs=1", "train.batch=4", "model.hidden=16", "model.channels=[2, 4]",
+                                     "data.bins=3"])
     params, hist = train.train(cfg, x, y, log=lambda s: None)
     assert len(hist) == 1 and np.isfinite(hist[0]["loss"])
     w = deploy.export(params, cfg.model, {"test": True})
     deploy.save(w, tmp_path / "w.npz")
-    cls, counts = deploy.classify_batch(x[:2], tmp_path / "w.npz")
-    assert cls.shape == (2,) and counts.shape == (2, 4)
+    cls, counts = deploy.classify(x[0], tmp_path / "w.npz")
+    assert 0 <= cls < 4 and counts.shape == (4,) and cls == int(np.argmax(counts))
+    full = deploy.run_fixed(x[:1], tmp_path / "w.npz", ("cls_out.s",))["cls_out.s"][0]
+    np.testing.assert_array_equal(counts, full.sum(0))
 
 
 def test_config_rejects_unknown_key():

@@ -14,8 +14,8 @@ from neurojax.config import rng
 class TrainConfig:
     """SLAYER-style training ([train]); paper: Adam, lr 1e-3, batch 16 (100 epochs on real data)."""
     seed: int = dataclasses.field(default=0, metadata=rng(0, 99))
-    epochs: int = dataclasses.field(default=20, metadata=rng(1, 10000))
-    n_train: int = dataclasses.field(default=640, metadata=rng(4, 10_000_000))  # samples, 4 per scene
+    epochs: int = dataclasses.field(default=18, metadata=rng(1, 10000))
+    n_train: int = dataclasses.field(default=1280, metadata=rng(4, 10_000_000))  # samples, 4 per scene
     batch: int = dataclasses.field(default=16, metadata=rng(1, 4096))
     lr: float = dataclasses.field(default=1e-3, metadata=rng(0.0, 1.0))
     true_rate: float = dataclasses.field(default=0.5, metadata=rng(0.0, 1.0))   # target output spike rates

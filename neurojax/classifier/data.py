@@ -67,7 +67,7 @@ def held_out_seeds(seed: int, n_scenes: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=4)
-def _sensor(bins: int, rig_path: str | None):
+def _sensor(bins: int, rig_path: str | None, unroll: bool = True):
     from robot import camera, socketboard
 
     rig = camera.load_rig(rig_path)
@@ -111,7 +111,7 @@ def _sensor(bins: int, rig_path: str | None):
 
         def body(st, b):
             poses = camera.tremor_poses(pose, tremor, camera.bin_times(b.astype(jnp.float32) * bin_s, n_sub, bin_s))
-            st, _, s = camera.frame_bin(board, cam, p, st, jax.random.fold_in(k_bins, b), poses)
+            st, _, s = camera.frame_bin(board, cam, p, st, jax.random.fold_in(k_bins, b), poses, unroll)
             return st, s
 
         return jax.lax.scan(body, st, jnp.arange(bins))[1]
@@ -125,13 +125,13 @@ def _cfg_array(cfg: DataConfig) -> jnp.ndarray:
                         cfg.contrast_spread, cfg.mismatch_max, cfg.shot_rate_max_hz], jnp.float32)
 
 
-def make_scenes(cfg: DataConfig, seeds, rig_path: str | None = None) -> np.ndarray:
+def make_scenes(cfg: DataConfig, seeds, rig_path: str | None = None, unroll: bool = True) -> np.ndarray:
     """Sense scenes: bool[n, bins, 80, 80] DVS spikes, one scene per integer seed in `seeds`.
 
     Scenes are rendered CHUNK at a time (the last chunk padded), so a scene's events depend only on
-    its seed, never on its neighbours or on n.
+    its seed, never on its neighbours or on n. unroll=False compiles faster and runs slower (tests).
     """
-    run, _, _ = _sensor(cfg.bins, rig_path)
+    run, _, _ = _sensor(cfg.bins, rig_path, unroll)
     seeds = np.asarray(seeds, np.int64).reshape(-1)
     out = []
     for i in range(0, seeds.size, CHUNK):
@@ -207,14 +207,15 @@ def _quadrant(scene: np.ndarray, qr: int, qc: int, half: int) -> np.ndarray:
     return pad[:, r0:r0 + 2 * half, c0:c0 + 2 * half]
 
 
-def make_dataset(cfg: DataConfig, seeds, rig_path: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+def make_dataset(cfg: DataConfig, seeds, rig_path: str | None = None,
+                 unroll: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Samples of the scenes `seeds`: x bool[4n, T, 40, 40] gated socket events, y int32[4n] class.
 
     Class k is robot.socketboard.SOCKETS[k] (usb, ethernet, hdmi, displayport); sample 4i + k
     is socket k of scene seeds[i].
     """
-    _, quad, half = _sensor(cfg.bins, rig_path)
-    scenes = make_scenes(cfg, seeds, rig_path)
+    _, quad, half = _sensor(cfg.bins, rig_path, unroll)
+    scenes = make_scenes(cfg, seeds, rig_path, unroll)
     xs, ys = [], []
     for s, sc in zip(np.asarray(seeds).reshape(-1), scenes):
         for k in range(4):

@@ -145,14 +145,25 @@ def standalone_spec(weights: Weights | str | Path | None = None, probes=("cls_ou
                        probes=tuple(probes), numerics="fixed")
 
 
-@lru_cache(maxsize=4)
-def _runner(path_key: str | None, probes: tuple):
-    net = build(standalone_spec(path_key, probes))
+@lru_cache(maxsize=8)
+def _compiled(model: ModelConfig, probes: tuple):
+    """One jitted, vmapped runner per network structure; weights and thresholds are its params."""
+    holder = {}
 
     def one(params, ev):  # ev bool[T', 1600]
+        net = holder["net"]
         return run(net, params, net.state, {"events": ev})[1]
 
-    return net, jax.jit(jax.vmap(one, in_axes=(None, 0)))
+    return holder, jax.jit(jax.vmap(one, in_axes=(None, 0)))
+
+
+@lru_cache(maxsize=4)
+def _built(path_key: str | None, probes: tuple):
+    wt = load_weights(path_key)
+    net = build(standalone_spec(wt, probes))
+    holder, f = _compiled(wt.model, probes)
+    holder.setdefault("net", net)  # same structure for every weight set of this model config
+    return net, f
 
 
 def run_fixed(events: np.ndarray, path: str | Path | None = None, probes=("cls_out.s",)) -> dict:
@@ -160,7 +171,7 @@ def run_fixed(events: np.ndarray, path: str | Path | None = None, probes=("cls_o
     ev = np.asarray(events, bool)
     B, T = ev.shape[:2]
     ev = np.concatenate([ev.reshape(B, T, -1), np.zeros((B, LATENCY, ev[0, 0].size), bool)], 1)
-    net, f = _runner(str(path) if path else None, tuple(probes))
+    net, f = _built(str(path) if path else None, tuple(probes))
     return {k: np.asarray(v) for k, v in f(net.params, jnp.asarray(ev)).items()}
 
 

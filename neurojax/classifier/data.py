@@ -45,7 +45,7 @@ class DataConfig:
     shot_rate_max_hz: float = dataclasses.field(default=2.0, metadata=rng(0.0, 1e4))  # U(0, m)
     p_disc: float = dataclasses.field(default=0.4, metadata=rng(0.0, 1.0))   # clip to a disc
     p_box: float = dataclasses.field(default=0.3, metadata=rng(0.0, 1.0))    # clip to a box
-    clip_min: float = dataclasses.field(default=0.8, metadata=rng(0.0, 5.0))  # disc radius / box half-size,
+    clip_min: float = dataclasses.field(default=0.9, metadata=rng(0.0, 5.0))  # disc radius / box half-size,
     clip_max: float = dataclasses.field(default=1.3, metadata=rng(0.0, 5.0))  # in socket half-extents
     centre_jitter_px: float = dataclasses.field(default=2.0, metadata=rng(0.0, 20.0))  # of the clip window
     shift_px: int = dataclasses.field(default=2, metadata=rng(0, 10))   # crop offset, uniform +-
@@ -185,7 +185,7 @@ def augment(cfg: DataConfig, quad: np.ndarray, scene_seed: int, q: int) -> np.nd
     jy, jx = g.uniform(-1, 1, 2) * cfg.centre_jitter_px
     scale = g.uniform(cfg.clip_min, cfg.clip_max)
     if r < cfg.p_disc:
-        rad = scale * math.hypot(hy, hx) * g.uniform(0.75, 1.0)
+        rad = scale * math.hypot(hy, hx)
         keep = (yy - cy - jy) ** 2 + (xx - cx - jx) ** 2 <= rad ** 2
     elif r < cfg.p_disc + cfg.p_box:
         sy, sx = scale * hy * g.uniform(0.85, 1.15), scale * hx * g.uniform(0.85, 1.15)
@@ -207,6 +207,23 @@ def _quadrant(scene: np.ndarray, qr: int, qc: int, half: int) -> np.ndarray:
     return pad[:, r0:r0 + 2 * half, c0:c0 + 2 * half]
 
 
+_SCENE_FIELDS = ("bins", "jitter_mm", "height_mm", "yaw_deg", "tilt_deg", "tremor_spread", "contrast_spread",
+                 "mismatch_max", "shot_rate_max_hz")
+
+
+def samples_from_scenes(cfg: DataConfig, seeds, scenes: np.ndarray, rig_path: str | None = None,
+                        unroll: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Crop and augment sensed scenes bool[n, T, 80, 80] into samples (see `make_dataset`)."""
+    _, quad, half = _sensor(cfg.bins, rig_path, unroll)
+    xs, ys = [], []
+    for s, sc in zip(np.asarray(seeds).reshape(-1), scenes):
+        for k in range(4):
+            xs.append(augment(cfg, _quadrant(sc, *quad[k], half), int(s), k))
+            ys.append(k)
+    x = np.stack(xs) if xs else np.zeros((0, cfg.bins, half, half), bool)
+    return x, np.asarray(ys, np.int32)
+
+
 def make_dataset(cfg: DataConfig, seeds, rig_path: str | None = None,
                  unroll: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Samples of the scenes `seeds`: x bool[4n, T, 40, 40] gated socket events, y int32[4n] class.
@@ -214,20 +231,11 @@ def make_dataset(cfg: DataConfig, seeds, rig_path: str | None = None,
     Class k is robot.socketboard.SOCKETS[k] (usb, ethernet, hdmi, displayport); sample 4i + k
     is socket k of scene seeds[i].
     """
-    _, quad, half = _sensor(cfg.bins, rig_path, unroll)
-    scenes = make_scenes(cfg, seeds, rig_path, unroll)
-    xs, ys = [], []
-    for s, sc in zip(np.asarray(seeds).reshape(-1), scenes):
-        for k in range(4):
-            xs.append(augment(cfg, _quadrant(sc, *quad[k], half), int(s), k))
-            ys.append(k)
-    T = cfg.bins
-    x = np.stack(xs) if xs else np.zeros((0, T, half, half), bool)
-    return x, np.asarray(ys, np.int32)
+    return samples_from_scenes(cfg, seeds, make_scenes(cfg, seeds, rig_path, unroll), rig_path, unroll)
 
 
 def cached_dataset(cfg: DataConfig, seeds, cache_dir=None, rig_path: str | None = None):
-    """`make_dataset`, memoised in `cache_dir` (a file per config + seed list) when one is given."""
+    """`make_dataset`, with the sensed scenes (the costly part) memoised in `cache_dir` if given."""
     if cache_dir is None:
         return make_dataset(cfg, seeds, rig_path)
     import hashlib
@@ -235,12 +243,13 @@ def cached_dataset(cfg: DataConfig, seeds, cache_dir=None, rig_path: str | None 
     from pathlib import Path
 
     seeds = np.asarray(seeds, np.int64).reshape(-1)
-    tag = json.dumps([dataclasses.asdict(cfg), seeds.tolist(), rig_path], sort_keys=True)
-    path = Path(cache_dir) / f"scenes_{hashlib.sha1(tag.encode()).hexdigest()[:16]}.npz"
+    scene_cfg = {k: getattr(cfg, k) for k in _SCENE_FIELDS}
+    tag = json.dumps([scene_cfg, seeds.tolist(), rig_path], sort_keys=True)
+    path = Path(cache_dir) / f"raw_{hashlib.sha1(tag.encode()).hexdigest()[:16]}.npz"
     if path.is_file():
-        z = np.load(path)
-        return z["x"], z["y"]
-    x, y = make_dataset(cfg, seeds, rig_path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, x=x, y=y)
-    return x, y
+        scenes = np.load(path)["scenes"]
+    else:
+        scenes = make_scenes(cfg, seeds, rig_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, scenes=scenes)
+    return samples_from_scenes(cfg, seeds, scenes, rig_path)

@@ -15,6 +15,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "loihi": ("neurojax.commands.loihi", "Loihi 2 resource, partition, energy and latency estimate"),
     "camera": ("neurojax.commands.camera", "render the socketboard and DVS event frames at the home pose"),
     "trials": ("neurojax.commands.trials", "closed-loop robot trials (search, visual servoing to contact), summary and plots"),
+    "scan": ("neurojax.commands.scan", "grid or random parameter scans over config keys, batched over points and trials"),
 }
 
 

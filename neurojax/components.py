@@ -22,6 +22,8 @@ class NeuronConfig:
     reset_interval: int = dataclasses.field(default=1, metadata=rng(1, 1 << 16))
     reset_offset: int = dataclasses.field(default=0, metadata=rng(0, 1 << 16))
     refractory_period: int = dataclasses.field(default=0, metadata=rng(0, 1 << 16))
+    u0: int = dataclasses.field(default=0, metadata=rng(-(1 << 23) + 1, (1 << 23) - 1))  # initial u
+    v0: int = dataclasses.field(default=0, metadata=rng(-(1 << 23) + 1, (1 << 23) - 1))  # initial v
 
     def spec(self, shape) -> NeuronSpec:
         """The NeuronSpec of a population of this kind and `shape`."""
@@ -30,7 +32,7 @@ class NeuronConfig:
                           reset_interval=self.reset_interval if self.model == "reset" else 0,
                           reset_offset=self.reset_offset if self.model == "reset" else 0,
                           refractory_period=self.refractory_period if self.model == "refractory" else 0,
-                          model=self.model)
+                          u0=self.u0, v0=self.v0, model=self.model)
 
 
 class Component(NamedTuple):

@@ -48,6 +48,7 @@ class MemoryConfig:
     kernel: KernelConfig
     from_selective: int = dataclasses.field(default=8, metadata=rng(-256, 255))
     to_selective: int = dataclasses.field(default=-5, metadata=rng(-256, 255))
+    source: str = dataclasses.field(default="selective", metadata=choices("selective", "gate"))
 
 
 def _field(name: str, neuron: NeuronConfig, kernel: KernelConfig, shape) -> Component:
@@ -68,8 +69,9 @@ def selective(cfg: SelectiveConfig, inh: InhibitorConfig, source: str, shape) ->
 
 
 def memory(cfg: MemoryConfig, shape) -> Component:
-    """Memory DNF: excited one-to-one by the selective DNF, inhibiting it back one-to-one."""
+    """Memory DNF: excited one-to-one by the selective DNF (or by the relational gate, which spreads
+    the peak over its socket), inhibiting the selective DNF back one-to-one."""
     field = _field("memory", cfg.neuron, cfg.kernel, shape)
     return Component(field.populations, field.connections + (
-        Connect("selective", "memory", OneToOne(weight=cfg.from_selective)),
+        Connect(cfg.source, "memory", OneToOne(weight=cfg.from_selective)),
         Connect("memory", "selective", OneToOne(weight=cfg.to_selective))))

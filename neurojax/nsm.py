@@ -30,6 +30,9 @@ class NSMConfig:
     eb2_to_cos: int = dataclasses.field(default=2, **W)
     eb2_cos_to_eb2: int = dataclasses.field(default=-100, **W)
     contact_to_eb2_cos: int = dataclasses.field(default=2, **W)
+    eb2_to_cod: int = dataclasses.field(default=0, **W)  # not in the paper: servoing silences the search's CoD
+    eb2_self: int = dataclasses.field(default=0, **W)    # not in the paper: the EB2 intention holds itself on
+    eb2_to_memory: int = dataclasses.field(default=0, **W)  # not in the paper: servoing clears the memory DNF
 
 
 def nsm(cfg: NSMConfig, contact: str) -> Component:
@@ -51,5 +54,8 @@ def nsm(cfg: NSMConfig, contact: str) -> Component:
         ("eb2_intention", "eb2_cos", OneToOne, cfg.eb2_to_cos),
         ("eb2_cos", "eb2_intention", OneToOne, cfg.eb2_cos_to_eb2),
         (contact, "eb2_cos", OneToOne, cfg.contact_to_eb2_cos),
+        ("eb2_intention", "eb1_cod", OneToOne, cfg.eb2_to_cod),
+        ("eb2_intention", "eb2_intention", OneToOne, cfg.eb2_self),
+        ("eb2_intention", "memory", OneToAll, cfg.eb2_to_memory),
     ]
     return Component(pops, tuple(Connect(s, d, kind(weight=w)) for s, d, kind, w in wires if w != 0))

@@ -10,7 +10,7 @@ from neurojax import config as nconfig
 from neurojax.actor import DIRECTIONS, actor
 from neurojax.circuits import circuits
 from neurojax.components import Component, merge
-from neurojax.connections import Dense, OneToOne
+from neurojax.connections import Dense, OneToAll, OneToOne
 from neurojax.dnf import memory, selective
 from neurojax.network import Connect, Network, NetworkSpec, build
 from neurojax.nsm import nsm
@@ -48,6 +48,8 @@ def _readout(cfg: ReadoutConfig, source: str, n: int) -> Component:
     conns = [Connect(source, "readout", OneToOne(weight=cfg.from_classifier))]
     if cfg.lateral:
         conns.append(Connect("readout", "readout", Dense(weights=lateral), "readout.lateral"))
+    if cfg.from_cod:
+        conns.append(Connect("eb1_cod", "readout", OneToAll(weight=cfg.from_cod)))
     return Component({"readout": cfg.neuron.spec(n)}, tuple(conns))
 
 

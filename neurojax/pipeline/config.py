@@ -29,6 +29,7 @@ class ReadoutConfig:
     neuron: NeuronConfig
     from_classifier: int = dataclasses.field(default=4, metadata=rng(-256, 255))
     lateral: int = dataclasses.field(default=-8, metadata=rng(-256, 255))
+    from_cod: int = dataclasses.field(default=0, metadata=rng(-256, 0))  # the CoD clears the evidence
 
 
 @dataclasses.dataclass(frozen=True)

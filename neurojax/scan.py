@@ -174,19 +174,22 @@ class HomeTrials(NamedTuple):
 
 def make_home_trials(rig, seeds: Sequence[int], targets: Sequence[str], steps: int, shape=(80, 80),
                      cache: str | Path | None = None) -> HomeTrials:
-    """Events at the home pose for each seed (computed once; `cache`: an .npz reused when it matches)."""
+    """Events at the home pose for each seed (computed once; `cache`: an .npz reused when its seeds,
+    steps and rig match)."""
     from neurojax.pipeline import home
     seeds, targets = tuple(int(s) for s in seeds), tuple(targets)
+    rig_id = hashlib.sha256(repr(rig).encode()).hexdigest()[:16]
     if cache is not None and Path(cache).is_file():
         d = np.load(cache)
-        if tuple(d["seeds"]) == seeds and int(d["steps"]) == steps:
+        if (tuple(d["seeds"]) == seeds and int(d["steps"]) == steps and "rig" in d.files
+                and str(d["rig"]) == rig_id):
             ev = np.unpackbits(d["packed"], axis=-1, count=shape[0] * shape[1]).astype(bool)
             return HomeTrials(seeds, targets, ev.reshape(len(seeds), steps, *shape), socket_labels(rig, shape))
     fn = jax.jit(home.make_home_events(rig), static_argnums=1)
     ev = np.stack([np.asarray(fn(jax.random.PRNGKey(s), steps)) for s in seeds])
     if cache is not None:
         Path(cache).parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(cache, seeds=np.array(seeds), steps=steps,
+        np.savez_compressed(cache, seeds=np.array(seeds), steps=steps, rig=rig_id,
                             packed=np.packbits(ev.reshape(len(seeds), steps, -1), axis=-1))
     return HomeTrials(seeds, targets, ev, socket_labels(rig, shape))
 

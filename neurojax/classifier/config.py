@@ -14,7 +14,7 @@ from neurojax.config import rng
 class TrainConfig:
     """SLAYER-style training ([train]); paper: Adam, lr 1e-3, batch 16 (100 epochs on real data)."""
     seed: int = dataclasses.field(default=0, metadata=rng(0, 99))
-    epochs: int = dataclasses.field(default=18, metadata=rng(1, 10000))
+    epochs: int = dataclasses.field(default=15, metadata=rng(1, 10000))
     n_train: int = dataclasses.field(default=1280, metadata=rng(4, 10_000_000))  # samples, 4 per scene
     batch: int = dataclasses.field(default=16, metadata=rng(1, 4096))
     lr: float = dataclasses.field(default=1e-3, metadata=rng(0.0, 1.0))

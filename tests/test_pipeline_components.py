@@ -14,6 +14,7 @@ from neurojax.pipeline import load_config
 from neurojax.relational import gating
 
 CFG = load_config()
+CORE = load_config(overrides=['memory.source="selective"'])  # the DNF core without the relational gate
 RELAY = NeuronConfig(model="lif", du=4095, dv=4095, vth=0)  # spikes exactly where its input is on
 
 
@@ -38,7 +39,7 @@ def blobs(T, rates, seed=0):
     return ev
 
 
-def dnf_core(cfg=CFG):
+def dnf_core(cfg=CORE):
     return merge(relay("input", "events", (80, 80)),
                  selective(cfg.selective, cfg.inhibitor, "input", (80, 80)), memory(cfg.memory, (80, 80)))
 
@@ -63,7 +64,7 @@ def test_inhibitor_needs_more_than_ten_field_spikes():
 
 
 def test_memory_keeps_a_bump_after_the_peak_is_gone():
-    comp = merge(relay("selective", "x", (80, 80)), memory(CFG.memory, (80, 80)))
+    comp = merge(relay("selective", "x", (80, 80)), memory(CORE.memory, (80, 80)))
     x = np.zeros((80, 80, 80), bool)
     x[:20, 38:43, 38:43] = True
     out = simulate(comp, {"x": x}, ["memory"], 80)["memory"]
@@ -98,7 +99,8 @@ def test_circuits_truth_table(cls, user):
 
 def nsm_net(match_steps=(), nonmatch_steps=(), T=120):
     comp = merge(relay("match", "m", 4), relay("nonmatch", "n", 4),
-                 Component({"selective": RELAY.spec((80, 80))}, ()), nsm(CFG.nsm, "contact"))
+                 Component({"selective": RELAY.spec((80, 80)), "memory": RELAY.spec((80, 80))}, ()),
+                 nsm(CFG.nsm, "contact"))
     m, n = np.zeros((T, 4), bool), np.zeros((T, 4), bool)
     m[list(match_steps), 0] = True
     n[list(nonmatch_steps), 1] = True
@@ -115,6 +117,12 @@ def test_nsm_starts_in_search_and_moves_to_servoing_on_a_match():
     assert cos.size and cos[0] == 42  # match relay at index 41, CoS one hop later
     assert not out["precondition"][cos[0] + 2:cos[0] + 10].any()
     assert out["eb2_intention"][cos[0] + 2:cos[0] + 25].any()
+    assert out["eb2_intention"][cos[0] + 25:].all()  # the intention holds itself on (eb2_self)
+
+
+def test_servoing_silences_the_search_cod():
+    out = nsm_net(match_steps=range(20, 30, 3), nonmatch_steps=range(60, 110))
+    assert out["eb2_intention"][40:].all() and not out["eb1_cod"][40:].any()
 
 
 def test_cod_is_refractory_for_fifty_steps():
@@ -129,8 +137,9 @@ def test_actor_points_to_the_peak_only_with_the_eb2_intention():
     peak[:, 58:62, 58:62] = True  # bottom-right of the image
     eb2 = np.zeros((T, 1), bool)
     eb2[6:] = True
-    comp = merge(relay("selective", "p", shape), relay("eb2_intention", "e", 1), actor(CFG.actor, shape))
-    out = simulate(comp, {"p": peak, "e": eb2}, ["actor"], T)["actor"]
+    comp = merge(relay("selective", "p", shape), relay("eb2_intention", "e", 1), relay("eb2_cos", "c", 1),
+                 actor(CFG.actor, shape))
+    out = simulate(comp, {"p": peak, "e": eb2, "c": np.zeros((T, 1), bool)}, ["actor"], T)["actor"]
     assert not out[:7].any()
     assert out[8:].any(axis=0).astype(int).tolist() == [0, 1, 0, 1, 0]
     assert DIRECTIONS == ("-z", "-y", "+y", "+x", "-x")

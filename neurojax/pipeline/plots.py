@@ -7,7 +7,7 @@ import numpy as np
 
 ROWS = ("input", "selective", "inhibitor", "memory", "gate", "select", "gated", "cls_out", "readout", "match",
         "nonmatch", "eb1_intention", "eb1_cos", "eb1_cod", "precondition", "eb2_intention", "eb2_cos",
-        "actor")
+        "descend", "actor")
 
 
 def raster(spikes: dict[str, np.ndarray], images: dict[str, np.ndarray], moments: list[tuple[str, int]],

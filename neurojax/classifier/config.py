@@ -20,8 +20,8 @@ class TrainConfig:
     lr: float = dataclasses.field(default=1e-3, metadata=rng(0.0, 1.0))
     true_rate: float = dataclasses.field(default=0.5, metadata=rng(0.0, 1.0))   # target output spike rates
     false_rate: float = dataclasses.field(default=0.02, metadata=rng(0.0, 1.0))
-    shift_px: int = dataclasses.field(default=0, metadata=rng(0, 20))        # per-batch random shift, +-
-    dropout: float = dataclasses.field(default=0.0, metadata=rng(0.0, 1.0))  # per-batch event dropout U(0, d)
+    shift_px: int = dataclasses.field(default=2, metadata=rng(0, 20))        # per-batch random shift, +-
+    dropout: float = dataclasses.field(default=0.1, metadata=rng(0.0, 1.0))  # per-batch event dropout U(0, d)
     cache_dir: str = ""   # memoise generated scenes here ("" = no cache)
 
 

@@ -10,6 +10,7 @@ import sys
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "train-classifier": ("neurojax.commands.train_classifier", "train the spiking socket classifier and save its fixed-point weights"),
     "eval-classifier": ("neurojax.commands.eval_classifier", "held-out accuracy of the deployed fixed-point socket classifier"),
+    "reproduce": ("neurojax.commands.reproduce", "many home-pose runs per target: the reproduction table"),
     "run": ("neurojax.commands.run", "run the paper's pipeline at the home pose on the simulated DVS"),
     "verify-lava": ("neurojax.commands.verify_lava", "check neurojax against Lava trace files"),
     "loihi": ("neurojax.commands.loihi", "Loihi 2 resource, partition, energy and latency estimate"),

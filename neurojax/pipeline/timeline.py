@@ -8,30 +8,33 @@ from neurojax.actor import DIRECTIONS
 NSM_NODES = ("eb1_intention", "eb1_cos", "eb1_cod", "precondition", "eb2_intention", "eb2_cos")
 
 
-def quadrant_of(spikes: np.ndarray, labels: np.ndarray) -> int:
-    """Index of the socket whose quadrant holds most of the spiking neurons of a field (-1: none)."""
-    counts = np.bincount(labels[spikes], minlength=labels.max() + 1)
-    return int(np.argmax(counts)) if counts.sum() else -1
-
-
 def first(steps: np.ndarray) -> int | None:
     idx = np.flatnonzero(steps)
     return int(idx[0]) + 1 if idx.size else None
 
 
-def timeline(spikes: dict[str, np.ndarray], classes: tuple[str, ...], labels: np.ndarray,
-             classifier_out: str, peak_min: int = 10, settle: int = 3) -> dict:
+def socket_counts(selective: np.ndarray, labels: np.ndarray, n: int) -> np.ndarray:
+    """int[T, n]: spiking selective-DNF neurons per step in each socket's region."""
+    T = selective.shape[0]
+    onehot = np.eye(n, dtype=np.int32)[labels.reshape(-1)]
+    return selective.reshape(T, -1).astype(np.int32) @ onehot
+
+
+def timeline(spikes: dict[str, np.ndarray], classes: tuple[str, ...], labels: np.ndarray | None,
+             classifier_out: str, peak_min: int = 10, settle: int = 3,
+             counts: np.ndarray | None = None) -> dict:
     """Event steps (Lava steps, 1-based) of a run from its spike probes (name -> bool[T, ...]).
 
-    labels: int[H, W] socket index of each selective-DNF pixel (its quadrant). A peak "settles" on a
-    socket when at least `peak_min` selective neurons spike for `settle` consecutive steps with most
-    of them in that socket's quadrant; `visited` lists the sockets in the order peaks settled.
+    labels: int[H, W] socket index of each selective-DNF pixel; or give `counts` int[T, n_sockets]
+    (`socket_counts`) instead of spikes["selective"]. A peak "settles" on a socket when at least
+    `peak_min` selective neurons spike for `settle` consecutive steps with most of them in that
+    socket's region; `visited` lists the sockets in the order peaks settled.
     """
-    T = next(iter(spikes.values())).shape[0]
-    sel = spikes["selective"].reshape(T, -1)
-    lab = labels.reshape(-1)
-    count = sel.sum(axis=1)
-    where = np.array([quadrant_of(sel[t], lab) if count[t] >= peak_min else -1 for t in range(T)])
+    if counts is None:
+        counts = socket_counts(spikes["selective"], labels, len(classes))
+    T = counts.shape[0]
+    count = counts.sum(axis=1)
+    where = np.where(count >= peak_min, np.argmax(counts, axis=1), -1)
     visited, settled, run_q, run_n = [], [], -1, 0
     for t in range(T):
         run_n = run_n + 1 if where[t] == run_q else 1
@@ -52,7 +55,8 @@ def timeline(spikes: dict[str, np.ndarray], classes: tuple[str, ...], labels: np
     actor = spikes["actor"].reshape(T, -1)
     window = actor[onset - 1:onset + 9] if onset else actor[:0]
     return {
-        "first_spike": {k: first(v.reshape(T, -1).any(axis=1)) for k, v in spikes.items()},
+        "first_spike": {**{k: first(v.reshape(T, -1).any(axis=1)) for k, v in spikes.items()},
+                        "selective": first(count > 0)},
         "first_dnf_spike_step": first(count > 0),
         "peak_formed_step": settled[0] if settled else None,
         "peak_location": visited[0] if visited else None,

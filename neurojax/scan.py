@@ -34,6 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from neurojax import sharding
 from neurojax.pipeline.timeline import NSM_NODES
 
 # run.* keys fixed by the scan's own arguments (trials, steps, rig): not scannable
@@ -383,6 +384,7 @@ class HomeScan:
         state = _stack([p.net.state for p in pad])
         events = jnp.asarray(self.trials.events)
         users = jnp.asarray(np.stack([pipes[0].user_input(t) for t in self.trials.targets]))
+        (params, state), _ = sharding.shard_batch((params, state))  # points spread over all devices
         fn = self._fn(keys.pop(), params, state, events, users)
         t0 = time.monotonic()
         out = jax.block_until_ready(fn(params, state, events, users))

@@ -30,6 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from neurojax import sharding
 from neurojax import dvs
 from neurojax.pipeline.build import Pipeline
 from robot import arm as rarm
@@ -291,8 +292,9 @@ def run_mjx(loop: Loop, seeds, targets, steps: int | None = None) -> StepLog:
         raise ValueError("run_mjx needs an Arm built with backend = \"mjx\"")
     keys = jnp.stack([jax.random.PRNGKey(int(s)) for s in seeds])
     user = jnp.asarray(np.stack([loop.pipe.user_input(t) for t in targets]))
+    (keys, user), n = sharding.shard_batch((keys, user))  # trials spread over all devices
     out = jax.block_until_ready(_mjx_batch(loop, steps or loop.steps, keys, user))
-    packed, tip, contact, sock, bad, active = (np.asarray(a) for a in out)
+    packed, tip, contact, sock, bad, active = (np.asarray(a)[:n] for a in out)
     return StepLog(packed, tip.astype(np.float64), contact, sock.astype(np.int32), bad, active)
 
 

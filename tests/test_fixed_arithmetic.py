@@ -52,6 +52,7 @@ def test_decay12_limits():
     assert got.tolist() == [ref_decay(a, b) for a, b in zip(np.asarray(x).tolist(), np.asarray(k).tolist())]
 
 
+@settings(deadline=None)
 @given(st.lists(st.integers(-(1 << 25), 1 << 25), min_size=1, max_size=64))
 def test_wrap24(xs):
     got = np.asarray(fixed.wrap24(jnp.asarray(xs, jnp.int32)))

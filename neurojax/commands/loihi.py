@@ -5,7 +5,6 @@ Uses `neurojax.pipeline.build_pipeline(cfg)` when that exists, else the built-in
 """
 from __future__ import annotations
 
-import importlib
 import json
 from pathlib import Path
 
@@ -13,7 +12,8 @@ import numpy as np
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--config", help="pipeline config (TOML) passed to neurojax.pipeline.build_pipeline")
+    p.add_argument("--config", help="pipeline config TOML (default configs/paper.toml)")
+    p.add_argument("--demo", action="store_true", help="report the built-in paper-like demo network instead")
     p.add_argument("--hardware", default="loihi2", help="preset name (loihi2, loihi1) or TOML path")
     p.add_argument("--set", action="append", default=[], help="hardware override, e.g. mapping.blocksum=\"dense\"")
     p.add_argument("--from-run", metavar="DIR", help="folder with traces.npz of recorded spikes")
@@ -31,18 +31,13 @@ def load_spikes(run_dir: str | Path) -> dict[str, np.ndarray]:
 
 
 def _network(args):
-    try:
-        pipeline = importlib.import_module("neurojax.pipeline")
-    except ImportError:
-        pipeline = None
-    if pipeline is not None and hasattr(pipeline, "build_pipeline"):
-        if not args.config:
-            raise ValueError("neurojax.pipeline needs --config PIPELINE_TOML")
-        built = pipeline.build_pipeline(args.config)
-        net = built[0] if isinstance(built, tuple) else built
-        return net, "neurojax.pipeline.build_pipeline"
-    from neurojax.loihi.demo import demo_network
-    return demo_network(kernel=args.kernel), f"built-in demo network (kernel {args.kernel})"
+    """The paper's pipeline (configs/paper.toml or --config), or the built-in demo with --demo."""
+    if args.demo:
+        from neurojax.loihi.demo import demo_network
+        return demo_network(kernel=args.kernel), f"built-in demo network (kernel {args.kernel})"
+    from neurojax.pipeline import build_pipeline, load_config
+    cfg = load_config(args.config)
+    return build_pipeline(cfg).net, f"the paper's pipeline ({args.config or 'configs/paper.toml'})"
 
 
 def main(args) -> int:

@@ -128,7 +128,7 @@ def test_cli_writes_summary(tmp_path, monkeypatch):
     run = tmp_path / "run"
     run.mkdir()
     np.savez(run / "traces.npz", **{"spikes/selective_dnf": np.zeros((3, 80, 80), bool)})
-    assert cli.main(["loihi", "--kernel", "3", "--from-run", str(run), "--out", str(tmp_path / "o")]) == 0
+    assert cli.main(["loihi", "--demo", "--kernel", "3", "--from-run", str(run), "--out", str(tmp_path / "o")]) == 0
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert set(s) == {"neurons", "synapses", "cores", "chips", "power_w_total", "power_w_dynamic",
                       "latency_ms_per_step", "energy_mj_per_step_dynamic"}

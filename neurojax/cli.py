@@ -17,6 +17,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "camera": ("neurojax.commands.camera", "render the socketboard and DVS event frames at the home pose"),
     "trials": ("neurojax.commands.trials", "closed-loop robot trials (search, visual servoing to contact), summary and plots"),
     "scan": ("neurojax.commands.scan", "grid or random parameter scans over config keys, batched over points and trials"),
+    "tune": ("neurojax.commands.tune", "evolution strategy over config keys on home-pose runs; tuned TOML and held-out check"),
 }
 
 

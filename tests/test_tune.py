@@ -96,3 +96,15 @@ def test_write_tuned_config(tmp_path):
     cfg = load_config(path)
     assert cfg == load_config(None, [f"{k}={v}" for k, v in best.items()])
     assert nt.config_values(nt.parse_space(["inhibitor.to_selective=-60:-5"])) == {"inhibitor.to_selective": -20}
+
+
+def test_cli_validates_before_running(tmp_path, capsys):
+    from neurojax import cli
+    out = str(tmp_path / "t")
+    assert cli.main(["tune", "--space", "selective.bogus=1:2", "--out", out]) == 2
+    assert "selective.bogus" in capsys.readouterr().err
+    assert cli.main(["tune", "--space", "inhibitor.to_selective=-60:-30", "--out", out]) == 2
+    assert "excludes the config's value -20" in capsys.readouterr().err
+    assert cli.main(["tune", "--space", "inhibitor.to_selective=-60:-5", "--trials", "4",
+                     "--heldout-seed", "2", "--out", out]) == 2
+    assert "overlap" in capsys.readouterr().err

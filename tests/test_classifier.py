@@ -191,3 +191,23 @@ def test_training_end_to_end(tiny, tmp_path):
 def test_config_rejects_unknown_key():
     with pytest.raises(ValueError, match="valid keys"):
         cconfig.load_config(None, ["model.chanels=[4, 8]"])
+
+
+def test_dense_gate_box_around_densest_spot():
+    tot = np.zeros((40, 40), np.int64)
+    tot[10:14, 5:35] = 1          # a long bar ...
+    tot[19:24, 27:32] = 9         # ... and a dense 5x5 blob: the gate centres on the blob
+    keep = cdata.dense_gate(tot, 5.0)
+    ys, xs = np.nonzero(keep)
+    assert (ys.min(), ys.max(), xs.min(), xs.max()) == (16, 26, 24, 34)
+    assert cdata.dense_gate(np.zeros((40, 40)), 5.0).all()
+
+
+def test_train_init_weights(tiny):
+    _, _, (x, y) = tiny
+    w = deploy.load_weights()
+    cfg = cconfig.load_config(None, ["train.epochs=1", "train.lr=0.0", f'train.init_weights="{deploy.DEFAULT_PATH}"',
+                                     "data.bins=3"])
+    params, _ = train.train(cfg, x[:4], y[:4], log=lambda s: None)
+    for a, b in zip(deploy.export(params, cfg.model).w, w.w):
+        np.testing.assert_array_equal(a, b)

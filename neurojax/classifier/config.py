@@ -23,6 +23,7 @@ class TrainConfig:
     shift_px: int = dataclasses.field(default=2, metadata=rng(0, 20))        # per-batch random shift, +-
     dropout: float = dataclasses.field(default=0.1, metadata=rng(0.0, 1.0))  # per-batch event dropout U(0, d)
     cache_dir: str = ""   # memoise generated scenes here ("" = no cache)
+    init_weights: str = ""  # start from these deployed weights (.npz, dequantised) instead of PRNGKey(seed)
 
 
 @dataclasses.dataclass(frozen=True)

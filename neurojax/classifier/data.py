@@ -51,6 +51,11 @@ class DataConfig:
     shift_px: int = dataclasses.field(default=2, metadata=rng(0, 10))   # crop offset, uniform +-
     dropout_max: float = dataclasses.field(default=0.2, metadata=rng(0.0, 1.0))  # event drop prob U(0, m)
     p_gated_lif: float = dataclasses.field(default=0.5, metadata=rng(0.0, 1.0))  # pass through the RN gated LIF
+    # pipeline-like gate (relational.gate_radius): with p_dense keep only a box of half-size
+    # U(dense_min, dense_max) px around the densest spot of the socket's events (the DNF peak)
+    p_dense: float = dataclasses.field(default=0.0, metadata=rng(0.0, 1.0))
+    dense_min: float = dataclasses.field(default=5.0, metadata=rng(0.0, 40.0))
+    dense_max: float = dataclasses.field(default=7.0, metadata=rng(0.0, 40.0))
 
 
 def train_seeds(seed: int, n_scenes: int) -> np.ndarray:
@@ -163,6 +168,24 @@ def gated_lif(x: np.ndarray, du: int = 300, dv: int = 1000, vth: int = 1, w: int
     return out
 
 
+def dense_gate(tot: np.ndarray, half_size: float, jitter=(0, 0), smooth: int = 2) -> np.ndarray:
+    """bool mask of the pixels within `half_size` (Chebyshev) of the densest spot of the event counts `tot`.
+
+    The densest spot is the argmax of `tot` box-filtered over (2 smooth + 1)^2 px, a stand-in for the
+    selective DNF's peak; the RN's gate dilates that peak by a (2r+1)^2 box (relational.gate_radius).
+    """
+    H, W = tot.shape
+    yy, xx = np.mgrid[:H, :W]
+    if not tot.sum():
+        return np.ones((H, W), bool)
+    c = np.cumsum(np.cumsum(np.pad(tot.astype(np.int64), ((smooth + 1, smooth), (smooth + 1, smooth))), 0), 1)
+    k = 2 * smooth + 1
+    box = c[k:, k:] - c[:-k, k:] - c[k:, :-k] + c[:-k, :-k]
+    py, px = np.unravel_index(int(np.argmax(box)), box.shape)
+    py, px = py + int(jitter[0]), px + int(jitter[1])
+    return (np.abs(yy - py) <= half_size) & (np.abs(xx - px) <= half_size)
+
+
 def augment(cfg: DataConfig, quad: np.ndarray, scene_seed: int, q: int) -> np.ndarray:
     """Crop quadrant q (bool[T, 80, 80] -> bool[T, 40, 40]) and apply the gating artefacts."""
     g = np.random.default_rng([int(scene_seed), int(q)])
@@ -192,6 +215,8 @@ def augment(cfg: DataConfig, quad: np.ndarray, scene_seed: int, q: int) -> np.nd
         keep = (np.abs(yy - cy - jy) <= sy) & (np.abs(xx - cx - jx) <= sx)
     else:
         keep = np.ones((half, half), bool)
+    if cfg.p_dense > 0 and g.uniform() < cfg.p_dense:
+        keep = dense_gate(tot, g.uniform(cfg.dense_min, cfg.dense_max), g.integers(-1, 2, 2))
     x = x & keep[None]
     drop = g.uniform(0, cfg.dropout_max)
     x = x & (g.uniform(size=x.shape) >= drop)

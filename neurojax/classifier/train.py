@@ -75,6 +75,9 @@ def train(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, log: Callable[[st
     tc = cfg.train
     model = SCNN(cfg.model)
     params = model.init(jax.random.PRNGKey(tc.seed), jnp.zeros((1,) + x.shape[1:], jnp.float32))
+    if tc.init_weights:
+        from neurojax.classifier import deploy
+        params = deploy.float_params(deploy.load_weights(tc.init_weights))
     opt = optax.adam(tc.lr)
     opt_state = opt.init(params)
 

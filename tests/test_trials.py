@@ -43,7 +43,7 @@ def loop():
 def test_actor_spikes_drive_the_arm_to_contact():
     """Plumbing: with every actor neuron forced on (EB2 intention always on, vth 1) the +-x, +-y
     commands cancel and -z remains, so inside the loop the arm descends until the FT contact ends it."""
-    sets = ["nsm.precondition_to_eb2=0", "actor.from_eb2=100", "actor.neuron.vth=1", "robot.controller.speed_z=0.05"]
+    sets = ["nsm.precondition_to_eb2=0", "nsm.eb2_intention.u0=0", "actor.from_eb2=100", "actor.neuron.vth=1", "robot.controller.speed_z=0.05"]
     lp, _ = cmd.build(_args(3.0, sets))
     log = trial.run_native(lp, [0, 1], ["usb", "hdmi"])
     for i, target in enumerate(["usb", "hdmi"]):

@@ -23,7 +23,8 @@ def raster(spikes: dict[str, np.ndarray], images: dict[str, np.ndarray], moments
 
     rows = [r for r in ROWS if r in spikes]
     T = spikes[rows[0]].shape[0]
-    snaps = [(label, t) for label, t in moments if t is not None and 1 <= t <= T][:7]
+    snaps = [(label, t) for label, t in moments if t is not None and 1 <= t <= T]
+    snaps = snaps if len(snaps) <= 7 else snaps[:5] + snaps[-2:]  # keep the ending (CoS, EB2 on)
     fields = [f for f in ("input", "selective", "memory", "gated") if f in images]
     fig = plt.figure(figsize=(14, 6 + 1.6 * len(fields)), dpi=110)
     grid = fig.add_gridspec(1 + len(fields), max(len(snaps), 1), height_ratios=[6] + [1.6] * len(fields))

@@ -143,3 +143,22 @@ def test_actor_points_to_the_peak_only_with_the_eb2_intention():
     assert not out[:7].any()
     assert out[8:].any(axis=0).astype(int).tolist() == [0, 1, 0, 1, 0]
     assert DIRECTIONS == ("-z", "-y", "+y", "+x", "-x")
+
+
+@pytest.mark.parametrize("override, message", [
+    ("selective.bogus=1", "selective.bogus: unknown key; valid keys here: neuron, kernel, input_weight"),
+    ("selective.neuron.du=5000", "selective.neuron.du = 5000 is outside the allowed range 0..4095"),
+    ("run.target='hdmi2'", "run.target = 'hdmi2'; allowed: usb, ethernet, hdmi, displayport"),
+])
+def test_config_errors_name_the_key(override, message):
+    with pytest.raises(ValueError, match=message.replace(".", r"\.")):
+        load_config(overrides=[override])
+
+
+def test_config_missing_section_is_named(tmp_path):
+    from neurojax.config import config_dir
+    text = (config_dir() / "paper.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text[:text.index("[nsm]")] + text[text.index("[actor]"):])
+    with pytest.raises(ValueError, match="bad.toml: nsm: missing value"):
+        load_config(bad)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 
-import jax.numpy as jnp
 from jax import Array
 
 SIGN_MODES = ("excitatory", "inhibitory", "mixed")

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from neurojax.config import ConfigError
 from robot import arm as A
 from robot import controller as ctl
 from robot import iiwa

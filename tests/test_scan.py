@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import argparse
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from neurojax import scan, sweep
-from neurojax.pipeline import build_pipeline, home, load_config
+from neurojax.pipeline import build_pipeline, home
 from neurojax.pipeline.timeline import timeline
 from robot import trial as rtrial
 

@@ -1,9 +1,7 @@
 """One report of a Network on Loihi: resources, both partitions, energy and latency beside the paper."""
 from __future__ import annotations
 
-import math
 
-import numpy as np
 
 from neurojax.loihi.energy import activity, calibrate, step_cost
 from neurojax.loihi.hardware import Hardware, load_hardware

@@ -5,8 +5,9 @@ Usage:
   python benchmarks/bench_trials.py --backend mjx --batch 256 --steps 200 --rig full   # GPU (lead)
   python benchmarks/bench_trials.py --backend native --batch 8 --sweep 8 --steps 500   # sweep wall time
 Prints one JSON line. Compile time is reported apart; every timing ends with the device synchronised
-(native: host numpy results each step; mjx: block_until_ready). native: the first run (compile + run)
-minus the second identical run is the compile time. mjx: AOT lower/compile, then the timed call.
+(host numpy results each step or segment). The first run (compile + run) minus the second run of
+the same size (other seeds) is the compile time. mjx runs `--segment` steps per device call and
+stops when every trial has ended; trial_steps counts the steps executed (segments x length x batch).
 """
 from __future__ import annotations
 
@@ -19,7 +20,6 @@ import time
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -35,6 +35,7 @@ def main() -> None:
     ap.add_argument("--rig", choices=["cpu", "full"], default="cpu")
     ap.add_argument("--sweep", type=int, default=0, metavar="N", help="also time a full N-trial sweep (run_sweep)")
     ap.add_argument("--energy", action="store_true", help="include the per-trial energy estimate in the sweep")
+    ap.add_argument("--segment", type=int, default=trial.SEGMENT, help="mjx: control steps per device call")
     ap.add_argument("--set", action="extend", nargs="+", default=[])
     a = ap.parse_args()
     dt = 0.02
@@ -58,16 +59,18 @@ def main() -> None:
         res.update(compile_s=round(first - run_s, 2), run_s=round(run_s, 3), trial_steps=done,
                    trial_steps_per_s=round(done / run_s, 1), physics_steps_per_s=round(done * 10 / run_s, 1))
     else:
-        keys = jnp.stack([jax.random.PRNGKey(s) for s in seeds])
-        user = jnp.asarray(np.stack([loop.pipe.user_input(x) for x in targets]))
+        run = lambda ss: trial.run_mjx(loop, ss, targets, segment=a.segment)  # noqa: E731
         t = time.perf_counter()
-        compiled = trial._mjx_batch.lower(loop, loop.steps, keys, user).compile()
-        compile_s = time.perf_counter() - t
+        run(seeds)
+        first = time.perf_counter() - t
         t = time.perf_counter()
-        jax.block_until_ready(compiled(keys, user))
+        log = run([s + 1000 for s in seeds])
         run_s = time.perf_counter() - t
-        n = a.batch * loop.steps
-        res.update(compile_s=round(compile_s, 2), run_s=round(run_s, 3), trial_steps=n,
+        last = int(np.flatnonzero(log.active.any(0)).max()) + 1
+        executed = min(loop.steps, -(-last // a.segment) * a.segment)  # segments run x segment length
+        n = a.batch * executed
+        res.update(compile_s=round(first - run_s, 2), run_s=round(run_s, 3), segment=a.segment,
+                   steps_executed=executed, trial_steps=n, active_trial_steps=int(log.active.sum()),
                    trial_steps_per_s=round(n / run_s, 1), physics_steps_per_s=round(n * 10 / run_s, 1))
     if a.sweep:
         from neurojax import sweep

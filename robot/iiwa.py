@@ -114,7 +114,7 @@ class HomeConfig:
     """Home pose: what is centred over the board centre, and optional explicit joint angles."""
     aim: str = dataclasses.field(default="camera", metadata=choices("camera", "peg"))
     q_deg: tuple[float, ...] = ()  # empty: solved by inverse kinematics from `aim` and the height
-    q_noise_deg: float = dataclasses.field(default=1.0, metadata=rng(0.0, 20.0))  # reset noise std
+    q_noise_deg: float = dataclasses.field(default=0.25, metadata=rng(0.0, 20.0))  # reset noise std
 
 
 @dataclasses.dataclass(frozen=True)

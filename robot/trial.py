@@ -14,8 +14,9 @@ goes bad (NaN/unstable: a recorded failure) or at the time limit; a finished tri
 Two backends, one interface (`run_trials(loop, items)` -> per-step arrays -> `records`):
 - "native": C MuJoCo per trial in Python; the DVS + pipeline step for the whole batch is one jitted,
   vmapped device call per control step (`_think_batch`).
-- "mjx": the whole trial is one jitted `lax.scan` over steps (done-masking freezes finished trials),
-  vmapped over trials. For the GPU: on this CPU MJX is ~3000x slower than C MuJoCo.
+- "mjx": the trial is a jitted `lax.scan` over steps (done-masking freezes finished trials), vmapped
+  over trials, run `SEGMENT` steps per device call until every trial has ended. For the GPU: on
+  this CPU MJX is ~3000x slower than C MuJoCo.
 Both record the same per-step arrays (packed spikes of every population, tip position, contact,
 socket, bad), so the host-side record builder is shared.
 """
@@ -255,47 +256,99 @@ def _think_batch(loop: Loop):
 
 
 # ------------------------------------------------------------------------------ MJX backend
-def _trial_mjx(loop: Loop, steps: int, key, user):
-    """One whole trial as a `lax.scan` (pure JAX; vmap over trials). Returns the StepLog fields [T, ...]."""
+SEGMENT = 100  # control steps per device call of `run_mjx` (2 s of trial time)
+
+
+class _MJXCarry(NamedTuple):
+    """One trial's state between segments (pure JAX; a leading [B] axis when batched)."""
+    arm: rarm.ArmState
+    cam_pos: jax.Array
+    cam_mat: jax.Array
+    contact: jax.Array
+    net: object
+    sensor: dvs.DVSState
+    done: jax.Array
+    keys: jax.Array   # (bins, vibration, tremor) PRNG keys
+    user: jax.Array
+
+
+def _mjx_start(loop: Loop, key, user) -> _MJXCarry:
+    """Reset, settle step and sensor init of one trial (the same draws as `run_native`)."""
     arm = loop.arm
     k_reset, k_init, k_bins, k_vib, k_trem = jax.random.split(key, 5)
-    vib = partial(_vib, arm, k_vib)
     s = rarm.reset(arm, k_reset)
-    s, o = rarm.step_mjx(arm, s, jnp.zeros(5, jnp.int32), vib(0))
+    s, o = rarm.step_mjx(arm, s, jnp.zeros(5, jnp.int32), _vib(arm, k_vib, 0))
     sensor = _init_sensor(loop, k_init, k_trem, o.cam_pos, o.cam_mat)
-    carry = (s, o.cam_pos, o.cam_mat, o.contact, loop.pipe.net.state, sensor, o.bad)
+    return _MJXCarry(s, o.cam_pos, o.cam_mat, o.contact, loop.pipe.net.state, sensor, o.bad,
+                     jnp.stack([k_bins, k_vib, k_trem]), user)
+
+
+def _mjx_steps(loop: Loop, steps: int, c: _MJXCarry, t0) -> tuple[_MJXCarry, tuple]:
+    """Control steps t0 .. t0 + steps - 1 of one trial as a `lax.scan`; finished trials freeze."""
+    arm = loop.arm
+    k_bins, k_vib, k_trem = c.keys
 
     def body(c, t):
-        s, cp, cm, contact, ns, sens, done = c
-        ns, sens, actor, packed = _think(loop, ns, sens, jax.random.fold_in(k_bins, t + 1), k_trem,
-                                         (t + 1).astype(jnp.float32), cp, cm, user, contact, done)
-        s2, o = rarm.step_mjx(arm, s, actor, vib(t + 1))
-        keep = lambda a, b: jax.tree.map(lambda x, y: jnp.where(done, x, y), a, b)  # noqa: E731
-        s2 = keep(s, s2)
-        cp, cm, contact2 = keep(cp, o.cam_pos), keep(cm, o.cam_mat), jnp.where(done, contact, o.contact)
-        active = ~done
+        ns, sens, actor, packed = _think(loop, c.net, c.sensor, jax.random.fold_in(k_bins, t + 1), k_trem,
+                                         (t + 1).astype(jnp.float32), c.cam_pos, c.cam_mat, c.user, c.contact,
+                                         c.done)
+        s2, o = rarm.step_mjx(arm, c.arm, actor, _vib(arm, k_vib, t + 1))
+        keep = lambda a, b: jax.tree.map(lambda x, y: jnp.where(c.done, x, y), a, b)  # noqa: E731
+        active = ~c.done
         out = (packed, o.tip_pos, o.contact & active, jnp.where(active, o.socket, -1), o.bad & active, active)
-        return (s2, cp, cm, contact2, ns, sens, done | o.contact | o.bad), out
+        c2 = c._replace(arm=keep(c.arm, s2), cam_pos=keep(c.cam_pos, o.cam_pos), cam_mat=keep(c.cam_mat, o.cam_mat),
+                        contact=jnp.where(c.done, c.contact, o.contact), net=ns, sensor=sens,
+                        done=c.done | o.contact | o.bad)
+        return c2, out
 
-    _, out = jax.lax.scan(body, carry, jnp.arange(steps, dtype=jnp.int32))
-    return out
+    return jax.lax.scan(body, c, t0 + jnp.arange(steps, dtype=jnp.int32))
+
+
+@partial(jax.jit, static_argnums=0)
+def _mjx_start_batch(loop, keys, user):
+    return jax.vmap(partial(_mjx_start, loop))(keys, user)
 
 
 @partial(jax.jit, static_argnums=(0, 1))
-def _mjx_batch(loop, steps, keys, user):
-    return jax.vmap(partial(_trial_mjx, loop, steps))(keys, user)
+def _mjx_steps_batch(loop, steps, carry, t0):
+    return jax.vmap(partial(_mjx_steps, loop, steps), in_axes=(0, None))(carry, t0)
 
 
-def run_mjx(loop: Loop, seeds, targets, steps: int | None = None) -> StepLog:
-    """Run a batch of closed-loop trials fully on device (MJX physics); `steps` overrides the limit."""
+def run_mjx(loop: Loop, seeds, targets, steps: int | None = None, segment: int = SEGMENT,
+            progress: Callable[[int, int, int], None] | None = None) -> StepLog:
+    """Run a batch of closed-loop trials on device (MJX physics); `steps` overrides the time limit.
+
+    The scan runs `segment` control steps per device call and stops as soon as every trial has
+    ended (contact or bad physics), so a sweep whose trials all finish early costs only the steps it
+    needs and its per-step logs leave the device segment by segment. `progress(t, total, n_done)`
+    is called after each segment.
+    """
     if loop.arm.spec.backend != "mjx":
         raise ValueError("run_mjx needs an Arm built with backend = \"mjx\"")
+    total = steps or loop.steps
     keys = jnp.stack([jax.random.PRNGKey(int(s)) for s in seeds])
     user = jnp.asarray(np.stack([loop.pipe.user_input(t) for t in targets]))
     (keys, user), n = sharding.shard_batch((keys, user))  # trials spread over all devices
-    out = jax.block_until_ready(_mjx_batch(loop, steps or loop.steps, keys, user))
-    packed, tip, contact, sock, bad, active = (np.asarray(a)[:n] for a in out)
-    return StepLog(packed, tip.astype(np.float64), contact, sock.astype(np.int32), bad, active)
+    carry = _mjx_start_batch(loop, keys, user)
+    seg = max(1, min(segment, total))
+    parts, t = [], 0
+    while t < total:
+        carry, out = _mjx_steps_batch(loop, seg, carry, jnp.int32(t))
+        parts.append([np.asarray(a)[:n] for a in out])
+        t += seg
+        done = np.asarray(carry.done)[:n]
+        if progress is not None:
+            progress(min(t, total), total, int(done.sum()))
+        if done.all():
+            break
+    packed, tip, contact, sock, bad, active = (np.concatenate(a, axis=1)[:, :total] for a in zip(*parts))
+    log = StepLog(np.zeros((n, total) + packed.shape[2:], np.uint8), np.full((n, total, 3), np.nan),
+                  np.zeros((n, total), bool), np.full((n, total), -1, np.int32), np.zeros((n, total), bool),
+                  np.zeros((n, total), bool))
+    k = packed.shape[1]
+    log.packed[:, :k], log.tip[:, :k], log.contact[:, :k] = packed, tip, contact
+    log.socket[:, :k], log.bad[:, :k], log.active[:, :k] = sock, bad, active
+    return log
 
 
 def run_batch(loop: Loop, seeds, targets, **kw) -> StepLog:

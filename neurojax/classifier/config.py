@@ -18,6 +18,7 @@ class TrainConfig:
     n_train: int = dataclasses.field(default=1280, metadata=rng(4, 10_000_000))  # samples, 4 per scene
     batch: int = dataclasses.field(default=16, metadata=rng(1, 4096))
     lr: float = dataclasses.field(default=1e-3, metadata=rng(0.0, 1.0))
+    lr_final: float = dataclasses.field(default=1e-3, metadata=rng(0.0, 1.0))  # cosine decay lr -> lr_final
     true_rate: float = dataclasses.field(default=0.5, metadata=rng(0.0, 1.0))   # target output spike rates
     false_rate: float = dataclasses.field(default=0.02, metadata=rng(0.0, 1.0))
     shift_px: int = dataclasses.field(default=2, metadata=rng(0, 20))        # per-batch random shift, +-

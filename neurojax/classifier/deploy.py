@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple
@@ -74,9 +75,12 @@ def save(weights: Weights, path: str | Path) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {f"{n}_half": (w // 2).astype(np.int8) for n, w in zip(LAYERS, weights.w)}
-    np.savez_compressed(path, vth=np.asarray(weights.vth, np.int32),
-                        model=json.dumps(dataclasses.asdict(weights.model)),
-                        meta=json.dumps(weights.meta), **arrays)
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as f:  # written aside, then renamed: an interrupted save never leaves half a file
+        np.savez_compressed(f, vth=np.asarray(weights.vth, np.int32),
+                            model=json.dumps(dataclasses.asdict(weights.model)),
+                            meta=json.dumps(weights.meta), **arrays)
+    os.replace(tmp, path)
 
 
 def load_weights(path: str | Path | None = None) -> Weights:

@@ -3,7 +3,7 @@
 Loss: SLAYER's spike-rate loss, the mean squared error between each output neuron's spike rate
 over the T bins and its target (true class `true_rate`, others `false_rate`). Gradients flow
 through time (BPTT of the LIF scans) with the surrogate spike derivative of scnn.spike.
-Optimiser: Adam, lr 1e-3, batch 16 (paper, Classification). Deterministic from `train.seed`:
+Optimiser: Adam, lr 1e-3, batch 16 (paper, Classification), cosine-decayed to `lr_final` (1e-3 = constant). Deterministic from `train.seed`:
 parameter init PRNGKey(seed), batch order and on-the-fly augmentation (shift up to +-shift_px,
 event dropout) default_rng(seed), scenes data.train_seeds(seed, n).
 """
@@ -70,15 +70,24 @@ def predict_float(cfg: ClassifierConfig, params, x: np.ndarray, batch: int = 64)
     return np.concatenate(out).astype(np.int64) if out else np.zeros((0, cfg.model.n_classes), np.int64)
 
 
-def train(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, log: Callable[[str], None] = print):
-    """Train the SCNN on x bool[n, T, 40, 40], y int[n]; returns (flax params, history list of dicts)."""
+def train(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, log: Callable[[str], None] = print,
+          on_epoch: Callable[[object, list], None] | None = None):
+    """Train the SCNN on x bool[n, T, 40, 40], y int[n]; returns (flax params, history list of dicts).
+
+    `on_epoch(params, history)` runs after every epoch (the command saves a checkpoint there, so an
+    interrupted run keeps its last finished epoch).
+    """
     tc = cfg.train
     model = SCNN(cfg.model)
     params = model.init(jax.random.PRNGKey(tc.seed), jnp.zeros((1,) + x.shape[1:], jnp.float32))
     if tc.init_weights:
         from neurojax.classifier import deploy
         params = deploy.float_params(deploy.load_weights(tc.init_weights))
-    opt = optax.adam(tc.lr)
+    order_rng = np.random.default_rng(tc.seed)
+    n = len(x)
+    nb = max(n // tc.batch, 1)
+    lr = optax.cosine_decay_schedule(tc.lr, tc.epochs * nb, tc.lr_final / tc.lr) if tc.lr > 0 else tc.lr
+    opt = optax.adam(lr)
     opt_state = opt.init(params)
 
     def loss_fn(p, xb, yb):
@@ -92,9 +101,6 @@ def train(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, log: Callable[[st
         correct = jnp.sum(jnp.argmax(out.sum(axis=1), -1) == yb)
         return optax.apply_updates(p, upd), o, loss, correct
 
-    order_rng = np.random.default_rng(tc.seed)
-    n = len(x)
-    nb = max(n // tc.batch, 1)
     history = []
     for epoch in range(tc.epochs):
         t0 = time.time()
@@ -112,4 +118,6 @@ def train(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, log: Callable[[st
         history.append(rec)
         log(f"epoch {rec['epoch']:3d}  loss {rec['loss']:.4f}  train acc {rec['train_acc']:.3f}  "
             f"({rec['seconds']:.1f} s)")
+        if on_epoch is not None:
+            on_epoch(params, history)
     return params, history

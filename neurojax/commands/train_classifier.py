@@ -35,16 +35,24 @@ def main(args) -> int:
     x, y = train.make_train_data(cfg)
     t_data = time.time() - t0
     print(f"generated {len(x)} training samples ({x.shape[1]} bins) in {t_data:.0f} s", flush=True)
-    params, hist = train.train(cfg, x, y, log=lambda s: print(s, flush=True))
-    meta = {"command": "neurojax train-classifier " + " ".join(
-                f"--{k.replace('_', '-')} {v}" for k, v in (("seed", cfg.train.seed), ("epochs", cfg.train.epochs),
-                                                             ("n_train", cfg.train.n_train))),
-            "overrides": sets, "seed": cfg.train.seed, "epochs": cfg.train.epochs, "n_train": len(x),
-            "bins": cfg.data.bins, "data_seconds": t_data, "train_seconds": sum(h["seconds"] for h in hist),
-            "history": hist}
-    weights = deploy.export(params, cfg.model, meta)
-    deploy.save(weights, out)
+
+    def save(params, hist):
+        meta = _meta(cfg, sets, len(x), t_data, hist)
+        deploy.save(deploy.export(params, cfg.model, meta), out)
+
+    params, hist = train.train(cfg, x, y, log=lambda s: print(s, flush=True), on_epoch=save)
+    weights = deploy.load_weights(out)
     print(f"vth (per-layer scales): {list(weights.vth)}")
     print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB)")
     print(json.dumps({"train_acc_last_epoch": hist[-1]["train_acc"]}))
     return 0
+
+
+def _meta(cfg, sets, n_train: int, t_data: float, hist: list) -> dict:
+    """Provenance stored in the weights file: the command, overrides, data size and training history."""
+    return {"command": "neurojax train-classifier " + " ".join(
+                f"--{k.replace('_', '-')} {v}" for k, v in (("seed", cfg.train.seed), ("epochs", cfg.train.epochs),
+                                                             ("n_train", cfg.train.n_train))),
+            "overrides": sets, "seed": cfg.train.seed, "epochs": cfg.train.epochs, "n_train": n_train,
+            "bins": cfg.data.bins, "data_seconds": t_data, "train_seconds": sum(h["seconds"] for h in hist),
+            "epochs_done": len(hist), "history": hist}

@@ -94,6 +94,9 @@ def chunk_runner(loop, energy=None, perturb=None):
     def run_chunk(items):
         seeds, targets = [it["seed"] for it in items], [it["target"] for it in items]
         kw = {"perturb": perturb} if perturb is not None else {}
+        if loop.arm.spec.backend == "mjx":
+            kw["progress"] = lambda t, total, ended: print(
+                f"  step {t}/{total}: {ended}/{len(items)} trials ended", flush=True)
         log = trial.run_batch(loop, seeds, targets, **kw)
         return [trial.record(loop, log, i, t, energy) for i, t in enumerate(targets)]
     return run_chunk

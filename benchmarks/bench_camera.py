@@ -1,7 +1,8 @@
 """Event frames per second: one 20 ms DVS bin (render n_sub sub-samples at 640x480 + DVS + 80x80 pooling), batch B.
 
-Usage: python benchmarks/bench_camera.py --batch 1 [--reps 5] [--no-unroll]
-Prints one JSON line; compile time is reported apart from the steady-state time.
+Usage: python benchmarks/bench_camera.py --batch 1 [--reps 5] [--no-unroll] [--render-only]
+Prints one JSON line; compile time is reported apart from the steady-state time. --render-only times
+one 640x480 `render` alone (board compiled in, pose a jit argument, as for the robot's camera).
 """
 from __future__ import annotations
 
@@ -23,9 +24,13 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--no-unroll", action="store_true", help="keep the sub-sample scan rolled")
     ap.add_argument("--set", action="append", default=[], help="config override, e.g. dvs.n_sub=10")
+    ap.add_argument("--render-only", action="store_true", help="time one render, no DVS")
     a = ap.parse_args()
     cfg = C.load_rig(overrides=a.set)
     board, cam = S.make_board(cfg.scene), C.make_camera(cfg.camera)
+    if a.render_only:
+        render_only(board, cam, C.home_pose(cfg), a.reps)
+        return
     params = dvs.make_params(cfg.dvs, cam.height, cam.width)
     home, n_sub, bin_s = C.home_pose(cfg), cfg.dvs.n_sub, cfg.dvs.bin_ms * 1e-3
     keys = jax.random.split(jax.random.PRNGKey(0), a.batch)
@@ -58,6 +63,25 @@ def main() -> None:
         "primitives": int(board.refl.shape[0]), "unroll": not a.no_unroll, "reps": a.reps,
         "compile_s": round(compile_s, 2), "s_per_call": round(per_call, 5),
         "frames_per_s": round(a.batch / per_call, 2), "events_per_frame": float(counts.sum() / a.batch)}))
+
+
+def render_only(board, cam, home, reps: int) -> None:
+    """Print the steady-state time of one render from slightly different poses (pose traced)."""
+    run = jax.jit(lambda pose: C.render(board, cam, pose))
+    poses = [home._replace(pos=home.pos + jnp.array([1e-4 * r, 0.0, 0.0])) for r in range(reps + 1)]
+    t = time.perf_counter()
+    compiled = run.lower(home).compile()
+    compile_s = time.perf_counter() - t
+    jax.block_until_ready(compiled(poses[0]))
+    t = time.perf_counter()
+    for pose in poses[1:]:
+        out = compiled(pose)
+    jax.block_until_ready(out)
+    per_call = (time.perf_counter() - t) / reps
+    print(json.dumps({
+        "bench": "camera_render", "device": str(jax.devices()[0]), "jax": jax.__version__,
+        "width": cam.width, "height": cam.height, "reps": reps, "compile_s": round(compile_s, 2),
+        "s_per_render": round(per_call, 6), "renders_per_s": round(1 / per_call, 1)}))
 
 
 if __name__ == "__main__":

@@ -6,6 +6,10 @@ the focal length is 640 px and the horizontal field of view 2*atan(0.5) = 53.1 d
 board: the board fills the view with a 5 mm margin, as in the paper's "socketboard fits perfectly into
 the FoV". Camera frame: x = image right, y = image down, z = optical axis; at home the camera x axis
 is world +x and camera y is world -y, so world +y is image up. World units are metres.
+
+`render` paints, per pixel, the board rectangle and only the primitives of the socket whose centre is
+nearest (`Board.sockets`, `Board.centres`; see robot/socketboard.py): the other sockets cover
+nothing there, so the image is that of painting all primitives, at a third of the half-plane tests.
 """
 from __future__ import annotations
 
@@ -140,41 +144,82 @@ def bin_times(t0: jax.Array, n_sub: int, bin_s: float) -> jax.Array:
     return t0 + bin_s * (jnp.arange(n_sub, dtype=jnp.float32) + 1) / n_sub
 
 
-def _rays(cam: Camera, pose: Pose) -> jax.Array:
-    """World ray directions f32[H, W, 3] (camera-frame z component 1) through pixel centres."""
+def _rays(cam: Camera, pose: Pose) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """World ray direction components (x, y, z), each f32[H, W], through pixel centres (camera z = 1).
+
+    Kept as three planes rather than one [H, W, 3] array so the whole render stays one fusion.
+    """
     u = (jnp.arange(cam.width, dtype=jnp.float32) + 0.5 - cam.cx) / cam.fx
     v = (jnp.arange(cam.height, dtype=jnp.float32) + 0.5 - cam.cy) / cam.fy
     r = pose.rot
-    return (r[:, 0] * u[None, :, None] + r[:, 1] * v[:, None, None] + r[:, 2])
+    return tuple(r[i, 0] * u[None, :] + r[i, 1] * v[:, None] + r[i, 2] for i in range(3))
+
+
+def _nearest(x: jax.Array, y: jax.Array, centres: jax.Array) -> list[jax.Array]:
+    """bool[H, W] per group s: centre s of `centres` f32[S, 2] is a nearest one (`_pick` takes the first)."""
+    score = [x * c[0] + y * c[1] - 0.5 * (c[0] * c[0] + c[1] * c[1]) for c in centres]  # larger = nearer
+    best = score[0]
+    for sc in score[1:]:
+        best = jnp.maximum(best, sc)
+    return [sc >= best for sc in score]
+
+
+def _pick(masks: list[jax.Array], v: jax.Array, default: float | None = None) -> jax.Array:
+    """Per pixel, v[s] for the first group s < n whose mask holds (v f32[n]), else `default` (or v[n-1]).
+
+    Elementwise selects, not a gather, so the render stays one vectorised fusion.
+    """
+    n = v.shape[0]
+    out = v[n - 1] if default is None else jnp.float32(default)
+    for s in reversed(range(n - 1 if default is None else n)):
+        out = jnp.where(masks[s], v[s], out)
+    return out
+
+
+def _paint_layer(shade: jax.Array, layer: socketboard.Layer, masks: list[jax.Array], x: jax.Array,
+                 y: jax.Array, inv_fp: jax.Array) -> jax.Array:
+    """Paint each pixel's group of `layer` over `shade`, slot by slot, with box-filter coverage.
+
+    A primitive's signed distance is the max over its half-planes `+-(dir . xy) - offset`, each
+    direction's dot product shared by all of the group's planes along it. Pixels of a group without
+    a primitive in the slot get a never-satisfied first plane there: zero coverage, nothing painted.
+    """
+    pick = partial(_pick, masks)
+    proj = [x * pick(layer.dirs[:, d, 0]) + y * pick(layer.dirs[:, d, 1]) for d in range(layer.dirs.shape[1])]
+    for pos, neg, refl in zip(layer.pos, layer.neg, layer.refl):
+        pad = -socketboard.BIG_OFFSET if refl.shape[0] < layer.dirs.shape[0] else None
+        planes = [(proj[d], pos[:, d]) for d in range(pos.shape[1])]
+        planes += [(-proj[d], neg[:, d]) for d in range(neg.shape[1])]
+        sd = None
+        for i, (p, off) in enumerate(planes):
+            h = p - pick(off, pad if i == 0 else None)
+            sd = h if sd is None else jnp.maximum(sd, h)
+        cov = jnp.clip(0.5 - sd * inv_fp, 0.0, 1.0)
+        shade = shade + cov * (pick(refl) - shade)
+    return shade
 
 
 def render(board: Board, cam: Camera, pose: Pose) -> jax.Array:
     """Render the board seen from `pose` as log intensity f32[H, W], anti-aliased analytically.
 
-    Each pixel ray meets z=0 at world xy; every primitive's signed distance there (max over its
-    half-planes) divided by the pixel footprint gives its box-filter coverage, and the primitives are
-    painted in order. Rays that miss the plane (looking up or sideways) get `cam.background`.
-    The loops over primitives and half-planes unroll into one elementwise fusion, so no [H, W, P]
-    tensor is materialised.
+    Each pixel ray meets z=0 at world xy; a primitive's signed distance there divided by the pixel
+    footprint gives its box-filter coverage, and the primitives are painted in order: the board's
+    `base` layer, then the `sockets` group whose centre is nearest (the others cover nothing there;
+    see robot/socketboard.py), so a pixel evaluates 10 primitives, not 28. Rays that miss the plane
+    (looking up or sideways) get `cam.background`. All loops unroll into one elementwise fusion.
     """
-    d = _rays(cam, pose)
-    dz = d[..., 2]
+    dx, dy, dz = _rays(cam, pose)
     pz = pose.pos[2]
     hit = (dz < -1e-6) & (pz > 0)
     t = jnp.where(hit, pz / jnp.where(hit, -dz, 1.0), 0.0)
-    x = pose.pos[0] + t * d[..., 0]
-    y = pose.pos[1] + t * d[..., 1]
-    norm2 = jnp.sum(d * d, axis=-1)
+    x = pose.pos[0] + t * dx
+    y = pose.pos[1] + t * dy
+    norm2 = dx * dx + dy * dy + dz * dz
     cos = jnp.maximum(-dz, 0.1 * jnp.sqrt(norm2))
     inv_fp = cam.fx * cos / jnp.maximum(t * norm2, 1e-9)  # pixels per metre on the board
     shade = jnp.broadcast_to(board.table, x.shape)
-    n, o = board.normals, board.offsets
-    for p in range(n.shape[0]):
-        sd = x * n[p, 0, 0] + y * n[p, 0, 1] - o[p, 0]
-        for k in range(1, n.shape[1]):
-            sd = jnp.maximum(sd, x * n[p, k, 0] + y * n[p, k, 1] - o[p, k])
-        cov = jnp.clip(0.5 - sd * inv_fp, 0.0, 1.0)
-        shade = shade + cov * (board.refl[p] - shade)
+    shade = _paint_layer(shade, board.base, [], x, y, inv_fp)
+    shade = _paint_layer(shade, board.sockets, _nearest(x, y, board.centres), x, y, inv_fp)
     for g in range(board.glare_amp.shape[0]):
         r2 = (x - board.glare_xy[g, 0]) ** 2 + (y - board.glare_xy[g, 1]) ** 2
         shade = shade + board.glare_amp[g] * jnp.exp(-0.5 * r2 / board.glare_sigma[g] ** 2)

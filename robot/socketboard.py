@@ -3,8 +3,22 @@
 The board lies in the world z=0 plane. Each primitive is a convex polygon stored as up to K half-planes
 `n . p <= o` (world xy, metres) with a reflectance; primitives are painted in order, later over
 earlier, so a socket is: white painted outline ring, metal shell or plastic rim, dark cavity, tongue,
-contacts. Rendering (robot/camera.py) evaluates all primitives per pixel, so it is vmappable and needs
-no mesh. Socket dimensions (mm, front view, x to the right, y up) are general industry figures:
+contacts. The scene is data, so rendering (robot/camera.py) is vmappable and needs no mesh.
+
+Grouping: a pixel only ever sees the board rectangle and the primitives of the socket nearest to
+it. So besides the flat painting-order arrays (`normals`, `offsets`, `refl`) the board is stored as
+two `Layer`s: `base` (the board rectangle, painted everywhere) and `sockets` (one group per socket,
+largest first; slot m holds the m-th primitive of the groups that have one, and a pixel of a smaller
+group gets a never-satisfied plane there, so the padding paints nothing). The renderer paints, per
+pixel, only the group whose centre (`centres`) is nearest: 10 primitives instead of 28.
+`make_board` checks that every socket group's primitives, grown by `GROUP_MARGIN_MM`, lie inside
+that group's nearest-centre cell, so no other group covers any of that cell; otherwise (sockets too
+close for that) `sockets` is one group of all socket primitives in order, i.e. plain painting. In a
+layer a group's half-planes are `+-dirs[d] . p <= offset` on a few shared directions (a rectangle's
+four sides use two; the values are the flat arrays' bit for bit), so a pixel takes a few dot
+products per group, and each slot keeps only the entries some group uses (4 for a rectangle).
+
+Socket dimensions (mm, front view, x to the right, y up) are general industry figures:
 USB-A receptacle opening 12.0 x 4.5 with a 10 x 1.9 tongue and four 1.0 mm contacts at 2.5 mm pitch;
 RJ45 (8P8C) jack opening 11.7 wide x 13.8 tall including the latch notch; HDMI type A 14.0 x 4.55
 with chamfered lower corners; DisplayPort 16.1 x 4.8 with one chamfered corner.
@@ -12,6 +26,7 @@ with chamfered lower corners; DisplayPort 16.1 x 4.8 with one chamfered corner.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from typing import NamedTuple
 
@@ -24,6 +39,10 @@ from neurojax.config import choices, rng
 SOCKETS: tuple[str, ...] = ("usb", "ethernet", "hdmi", "displayport")
 K_MAX = 6  # half-planes per primitive (hexagon); fewer are padded with never-active planes
 _PAD_OFFSET = 1e3  # metres: a padded half-plane 0 . p <= 1e3 is always satisfied
+BIG_OFFSET = 1e30  # metres: a layer entry offset of +BIG_OFFSET never binds, -BIG_OFFSET never holds
+GROUP_MARGIN_MM = 3.0  # least clearance of a socket group inside its cell: per-socket groups give the
+# plain painted image exactly for pixel footprints on the board up to 2 x this (home: 0.16 mm)
+Prim = tuple[np.ndarray, np.ndarray, float]  # world half-planes (normals [k, 2], offsets [k] mm), reflectance
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,16 +93,32 @@ class SceneConfig:
     target: str = dataclasses.field(default="usb", metadata=choices(*SOCKETS))
 
 
+class Layer(NamedTuple):
+    """S alternative groups of primitives, largest first, painted slot by slot; a pixel paints one group.
+
+    Primitive m of group s < n_m is the set where `dirs[s, d] . xy <= pos[m][s, d]` and
+    `-dirs[s, d] . xy <= neg[m][s, d]` for every d; groups s >= n_m have no primitive m. The array
+    shapes (n_m and the entry counts) are all the static structure there is.
+    """
+    dirs: jax.Array              # f32[S, D, 2] unit directions shared by each group's half-planes
+    pos: tuple[jax.Array, ...]   # per slot m, f32[n_m, Dp_m] offsets along +dirs (+BIG_OFFSET: unused)
+    neg: tuple[jax.Array, ...]   # per slot m, f32[n_m, Dn_m] offsets along -dirs (+BIG_OFFSET: unused)
+    refl: tuple[jax.Array, ...]  # per slot m, f32[n_m] reflectance painted
+
+
 class Board(NamedTuple):
     """The board as arrays, world frame, metres."""
     normals: jax.Array   # f32[P, K, 2] outward unit normals of each primitive's half-planes
     offsets: jax.Array   # f32[P, K] half-plane offsets: inside where normals . xy <= offsets
-    refl: jax.Array      # f32[P] reflectance painted by each primitive
+    refl: jax.Array      # f32[P] reflectance painted by each primitive (all P, in painting order)
     table: jax.Array     # f32[] reflectance of the z=0 plane off the board
     illum: jax.Array     # f32[] illumination scale
     glare_xy: jax.Array  # f32[G, 2] glare spot centres
     glare_sigma: jax.Array  # f32[G]
     glare_amp: jax.Array    # f32[G] added intensity at the spot centre
+    base: Layer             # one group: the primitives painted everywhere (the board rectangle)
+    sockets: Layer          # one group per socket, or one group of them all (the fallback)
+    centres: jax.Array      # f32[S, 2] group centres: a pixel paints the group of the nearest one
 
 
 # Reflectances of the materials (0..1 of the illumination).
@@ -162,23 +197,114 @@ def _check(cfg: SceneConfig) -> None:
         raise ValueError(f"scene.sockets must hold each of {', '.join(SOCKETS)} exactly once, got {kinds}")
 
 
+def _socket_prims(b: BoardConfig, s: SocketConfig) -> list[Prim]:
+    """One socket's primitives in painting order: outline rings (if painted), then its parts."""
+    rot, c = _socket_world(b, s)
+    hull, parts = _socket_parts(s.kind)
+    rings = [(hull, b.outline_gap_mm + b.outline_mm, b.outline_reflectance),
+             (hull, b.outline_gap_mm, b.reflectance)] if b.outline_mm > 0 else []
+    return [(*_to_world(*_halfplanes(poly, grow), rot, c), refl) for poly, grow, refl in rings + parts]
+
+
+def _vertices(n: np.ndarray, o: np.ndarray) -> np.ndarray:
+    """Corners [k, 2] of the convex polygon `n . p <= o` whose consecutive half-planes meet at a corner."""
+    prev = np.roll(np.arange(len(o)), 1)
+    return np.linalg.solve(np.stack([n[prev], n], axis=1), np.stack([o[prev], o], axis=1)[..., None])[..., 0]
+
+
+def _fits(groups: list[list[Prim]], centres: np.ndarray, margin: float) -> bool:
+    """Whether every group's polygons, grown by `margin` (mm), lie in the group's nearest-centre cell.
+
+    Then a pixel nearer to another centre is at least `margin` outside each of them, so they cover
+    none of it while its footprint is at most 2 x margin: painting only the nearest group is exact.
+    """
+    for g, prims in enumerate(groups):
+        for j, cj in enumerate(centres):
+            w = cj - centres[g]
+            if j == g:
+                continue
+            if not w.any():  # two groups at one centre: the later one would never be painted
+                return False
+            bound = (cj @ cj - centres[g] @ centres[g]) / 2  # nearer to centre g: w . p <= bound
+            if any((_vertices(n, o + margin) @ w > bound).any() for n, o, _ in prims):
+                return False
+    return True
+
+
+def _directions(prims: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """A group's distinct f32 half-plane normals up to sign, f32[D, 2]; those also seen negated first.
+
+    Equality is exact, so `+-dirs[d] . p` reproduces each plane's `n . p` bit for bit.
+    """
+    dirs: list[np.ndarray] = []
+    negated: list[bool] = []
+    for n, _ in prims:
+        for v in n:
+            i = next((i for i, d in enumerate(dirs) if (d == v).all() or (d == -v).all()), None)
+            if i is None:
+                dirs.append(v)
+                negated.append(False)
+            elif (dirs[i] == -v).all():
+                negated[i] = True
+    order = sorted(range(len(dirs)), key=lambda i: not negated[i])
+    return np.array([dirs[i] for i in order], np.float32).reshape(-1, 2)
+
+
+def _entries(dirs: np.ndarray, n: np.ndarray, o: np.ndarray) -> dict[tuple[int, int], float]:
+    """One primitive's half-planes as {(direction index, sign): offset}; the tightest of repeats."""
+    out: dict[tuple[int, int], float] = {}
+    for v, off in zip(n, o):
+        key = next((d, sg) for d in range(len(dirs)) for sg in (1, -1) if (sg * dirs[d] == v).all())
+        out[key] = min(float(off), out.get(key, np.inf))
+    return out
+
+
+def _layer(groups: list[list[Prim]]) -> Layer:
+    """Pack groups of world primitives (mm), largest group first, into a Layer (metres, f32).
+
+    Slot m holds primitive m of the groups that have one (a prefix, as sizes decrease) and keeps the
+    entries along +dirs[d] and -dirs[d] for the d that some of them use; unused entries never bind.
+    """
+    assert all(len(a) >= len(b) for a, b in itertools.pairwise(groups)), "groups must be largest first"
+    f32 = [[(n.astype(np.float32), (o * 1e-3).astype(np.float32)) for n, o, _ in g] for g in groups]
+    dirs = [_directions(g) for g in f32]
+    ent = [[_entries(d, n, o) for n, o in g] for d, g in zip(dirs, f32)]
+    pos, neg, refl = [], [], []
+    for m in range(len(groups[0])):
+        have = [g for g in ent if m < len(g)]
+        used = [key for g in have for key in g[m]]
+        tabs = [np.full((len(have), 1 + max([d for d, sg in used if sg == sign], default=-1)), BIG_OFFSET,
+                        np.float32) for sign in (1, -1)]
+        for i, g in enumerate(have):
+            for (d, sg), off in g[m].items():
+                tabs[0 if sg > 0 else 1][i, d] = off
+        pos.append(jnp.asarray(tabs[0]))
+        neg.append(jnp.asarray(tabs[1]))
+        refl.append(jnp.asarray([g[m][2] for g in groups if m < len(g)], jnp.float32))
+    dir_tab = np.zeros((len(groups), max(len(d) for d in dirs), 2), np.float32)
+    for i, d in enumerate(dirs):
+        dir_tab[i, :len(d)] = d
+    return Layer(jnp.asarray(dir_tab), tuple(pos), tuple(neg), tuple(refl))
+
+
 def make_board(cfg: SceneConfig) -> Board:
-    """Build the board's primitive arrays (world frame, metres) from a validated scene config."""
+    """Build the board's primitive arrays (world frame, metres) from a validated scene config.
+
+    Sockets become one group each when their groups fit their nearest-centre cells with
+    `GROUP_MARGIN_MM` to spare, else a single group of all of them (see the module docstring).
+    """
     _check(cfg)
     b = cfg.board
     yaw, centre = _board_pose(b)
-    prims: list[tuple[np.ndarray, np.ndarray, float]] = []
-    n, o = _halfplanes(_rect(b.width_mm, b.height_mm))
-    prims.append((*_to_world(n, o, yaw, centre), b.reflectance))
-    for s in cfg.sockets:
-        rot, c = _socket_world(b, s)
-        hull, parts = _socket_parts(s.kind)
-        if b.outline_mm > 0:
-            for grow, refl in ((b.outline_gap_mm + b.outline_mm, b.outline_reflectance),
-                               (b.outline_gap_mm, b.reflectance)):
-                prims.append((*_to_world(*_halfplanes(hull, grow), rot, c), refl))
-        for poly, grow, refl in parts:
-            prims.append((*_to_world(*_halfplanes(poly, grow), rot, c), refl))
+    base = [(*_to_world(*_halfplanes(_rect(b.width_mm, b.height_mm)), yaw, centre), b.reflectance)]
+    groups = [_socket_prims(b, s) for s in cfg.sockets]
+    centres = np.array([_socket_world(b, s)[1] for s in cfg.sockets])
+    prims = base + [p for g in groups for p in g]
+    if _fits(groups, centres, GROUP_MARGIN_MM):
+        order = sorted(range(len(groups)), key=lambda i: -len(groups[i]))  # largest first, for _layer
+        sockets, centres = _layer([groups[i] for i in order]), centres[order]
+    else:
+        sockets, centres = _layer([prims[1:]]), np.zeros((1, 2))
     normals = np.zeros((len(prims), K_MAX, 2))
     offsets = np.full((len(prims), K_MAX), _PAD_OFFSET)
     for i, (n, o, _) in enumerate(prims):
@@ -191,7 +317,8 @@ def make_board(cfg: SceneConfig) -> Board:
         normals=f32(normals), offsets=f32(offsets), refl=f32([p[2] for p in prims]),
         table=f32(b.table_reflectance), illum=f32(b.illumination),
         glare_xy=f32((centre + gxy @ r.T) * 1e-3).reshape(-1, 2),
-        glare_sigma=f32([s.sigma_mm * 1e-3 for s in g]), glare_amp=f32([s.amplitude for s in g]))
+        glare_sigma=f32([s.sigma_mm * 1e-3 for s in g]), glare_amp=f32([s.amplitude for s in g]),
+        base=_layer([base]), sockets=sockets, centres=f32(centres * 1e-3))
 
 
 def socket_outlines(cfg: SceneConfig) -> np.ndarray:

@@ -33,6 +33,7 @@ class NSMConfig:
     eb2_to_cod: int = dataclasses.field(default=0, **W)  # not in the paper: servoing silences the search's CoD
     eb2_self: int = dataclasses.field(default=0, **W)    # not in the paper: the EB2 intention holds itself on
     eb2_to_memory: int = dataclasses.field(default=0, **W)  # not in the paper: servoing clears the memory DNF
+    eb2_to_selective: int = dataclasses.field(default=0, **W)  # not in the paper: servoing makes the peak follow its input
 
 
 def nsm(cfg: NSMConfig, contact: str) -> Component:
@@ -57,5 +58,6 @@ def nsm(cfg: NSMConfig, contact: str) -> Component:
         ("eb2_intention", "eb1_cod", OneToOne, cfg.eb2_to_cod),
         ("eb2_intention", "eb2_intention", OneToOne, cfg.eb2_self),
         ("eb2_intention", "memory", OneToAll, cfg.eb2_to_memory),
+        ("eb2_intention", "selective", OneToAll, cfg.eb2_to_selective),
     ]
     return Component(pops, tuple(Connect(s, d, kind(weight=w)) for s, d, kind, w in wires if w != 0))

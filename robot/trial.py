@@ -378,6 +378,15 @@ def _peak_socket(loop: Loop, sel: np.ndarray) -> np.ndarray:
     return np.where(flat.sum(1) >= loop.pipe.cfg.run.peak_min, counts.argmax(1), -1)
 
 
+def _seen_socket(loop: Loop, sel: np.ndarray, tl: dict) -> np.ndarray:
+    """int[T]: socket under the selective peak per step; where there is none, that of the last settled peak."""
+    peak = _peak_socket(loop, sel)
+    last = np.full(sel.shape[0], -1)
+    for step, name in zip(tl["visit_steps"], tl["visited"]):
+        last[step - 1:] = loop.pipe.classes.index(name)
+    return np.where(peak >= 0, peak, last)
+
+
 class EnergyModel(NamedTuple):
     hw: object
     calibration: object
@@ -421,15 +430,16 @@ def record(loop: Loop, log: StepLog, i: int, target: str, energy: EnergyModel | 
     sock = int(log.socket[i, c]) if c is not None else -1
     centre = np.asarray(arm.socket_rects)[ti, :2]
     # classification accuracy: each classification during search (before EB2 onset) against the
-    # socket under the selective peak at that step (home quadrants: the arm is still during EB1)
+    # socket under the selective peak at that step, or, once the peak has gone (the classifier
+    # answers a few steps after the gate closed), the socket the last settled peak was on
     cls_list, correct = [], 0
     if tl:
-        peak = _peak_socket(loop, spikes["selective"])
+        seen = _seen_socket(loop, spikes["selective"], tl)
         onset = tl["eb2_onset_step"] or n + 1
         for e in tl["classifications"]:
             if e["step"] < onset:
                 cls_list.append(e["class"])
-                correct += int(peak[e["step"] - 1] >= 0 and classes[peak[e["step"] - 1]] == e["class"])
+                correct += int(seen[e["step"] - 1] >= 0 and classes[seen[e["step"] - 1]] == e["class"])
     e_mj = float("nan")
     if energy is not None and n:
         e_mj = trial_energy_mj(loop, spikes, energy)

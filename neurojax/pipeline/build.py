@@ -16,6 +16,7 @@ from neurojax.network import Connect, Network, NetworkSpec, build
 from neurojax.nsm import nsm
 from neurojax.pipeline.config import PipelineConfig, ReadoutConfig
 from neurojax.relational import gating
+from neurojax.tracking import tracking
 
 CLASSES = ("usb", "ethernet", "hdmi", "displayport")
 INPUTS = ("events", "user", "contact")
@@ -74,6 +75,8 @@ def build_pipeline(cfg: PipelineConfig, numerics: str | None = None, probes: tup
         parts.append(_readout(cfg.classifier.readout, cls.output, n))
         out = "readout"
     parts += [circuits(cfg.circuits, out, "user", n), nsm(cfg.nsm, "contact"), actor(cfg.actor, shape)]
+    if cfg.tracking.period:
+        parts.append(tracking(cfg.tracking, shape))
     comp = merge(*parts)
     spec = NetworkSpec(comp.populations, comp.connections,
                        inputs={"events": shape, "user": (n,), "contact": (1,)},

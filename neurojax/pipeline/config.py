@@ -10,6 +10,7 @@ from neurojax.config import choices, rng
 from neurojax.dnf import InhibitorConfig, MemoryConfig, SelectiveConfig
 from neurojax.nsm import NSMConfig
 from neurojax.relational import RelationalConfig
+from neurojax.tracking import TrackingConfig
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,4 +63,5 @@ class PipelineConfig:
     circuits: CircuitsConfig
     nsm: NSMConfig
     actor: ActorConfig
+    tracking: TrackingConfig = dataclasses.field(default_factory=TrackingConfig)
     run: RunConfig = dataclasses.field(default_factory=RunConfig)

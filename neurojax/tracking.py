@@ -26,9 +26,9 @@ class TrackingConfig:
     radius: int = dataclasses.field(default=7, metadata=rng(0, 40))  # window: the peak dilated by this box
     from_selective: int = dataclasses.field(default=1, metadata=rng(0, 255))  # per peak neuron in the box
     from_eb2: int = dataclasses.field(default=10, metadata=rng(0, 255))
-    to_selective: int = dataclasses.field(default=4, metadata=rng(0, 255))  # the window's prior
+    to_selective: int = dataclasses.field(default=5, metadata=rng(0, 255))  # the window's prior
     window_neuron: NeuronConfig = dataclasses.field(
-        default_factory=lambda: NeuronConfig(model="lif", du=205, dv=4095, vth=150))
+        default_factory=lambda: NeuronConfig(model="lif", du=100, dv=4095, vth=500))
 
 
 def tracking(cfg: TrackingConfig, shape) -> Component:

@@ -33,7 +33,7 @@ class ActorConfig:
     z_centre: tuple[float, float] = (40.0, 40.0)  # (row, col) of the field point under the peg
     z_radius: float = dataclasses.field(default=4.0, metadata=rng(0, 80))
     stride: int = dataclasses.field(default=1, metadata=rng(1, 16))  # weight every stride-th pixel
-    z_stripe: bool = True  # the -z disc continues straight down to the lower edge of the field
+    z_stripe: float = dataclasses.field(default=0.0, metadata=rng(0, 80))  # half-width of the -z stripe below the disc; 0: none
     latch_weight: int = dataclasses.field(default=0, metadata=rng(0, 255))  # 0: no descent latch
     latch_neuron: NeuronConfig = dataclasses.field(
         default_factory=lambda: NeuronConfig(model="lif", du=2048, dv=2048, vth=4))
@@ -47,7 +47,7 @@ def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:
     r0, c0 = cfg.z_centre
     z = np.hypot(r - r0, c - c0) <= cfg.z_radius
     if cfg.z_stripe:
-        z |= (r >= r0) & (np.abs(c - c0) <= cfg.z_radius)
+        z |= (r >= r0) & (np.abs(c - c0) <= cfg.z_stripe)
     on = (np.mgrid[0:H, 0:W] % cfg.stride == 0).all(axis=0) & ~z
     regions = [z, on & (r > r0), on & (r <= r0), on & (c > c0), on & (c <= c0)]
     return np.stack([cfg.from_selective * m.reshape(-1) for m in regions]).astype(np.int32)

@@ -14,7 +14,7 @@ import jax
 import numpy as np
 
 from neurojax.pipeline import build_pipeline, load_config
-from neurojax.pipeline.drift import centroid, drift
+from neurojax.pipeline.drift import drift, follow_error
 from neurojax.pipeline.home import load_rig, make_home_events, run_home
 
 
@@ -33,9 +33,7 @@ def main() -> None:
     for period in (0, cfg.tracking.period):
         pipe = build_pipeline(load_config(None, a.set + [f"tracking.period={period}"]), probes=("selective.s",))
         sel = run_home(pipe, moving, a.target)["selective.s"].reshape(a.steps, *ev.shape[1:])
-        before, after = centroid(sel[a.start - 20:a.start]), centroid(sel[-40:])
-        expect = None if before is None else before + np.array(a.velocity) * (a.steps - 20 - a.start)
-        err = None if after is None or expect is None else float(np.hypot(*(after - expect)))
+        before, after, expect, err = follow_error(sel, a.start, tuple(a.velocity))
         print(json.dumps({"tracking_period": period, "seed": a.seed, "velocity": a.velocity,
                           "peak_before": None if before is None else before.round(1).tolist(),
                           "peak_end": None if after is None else after.round(1).tolist(),

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from neurojax.pipeline import build_pipeline, load_config
-from neurojax.pipeline.drift import centroid, drift
+from neurojax.pipeline.drift import drift, follow_error
 from neurojax.pipeline.home import load_rig, make_home_events, run_home
 
 STEPS, START, V = 400, 80, (-0.08, -0.08)  # EB2 starts near step 72 on seed 0 (usb)
@@ -20,9 +20,9 @@ def moving():
 def _error(moving, period: int) -> float:
     pipe = build_pipeline(load_config(None, [f"tracking.period={period}"]), probes=("selective.s",))
     sel = run_home(pipe, moving, "usb")["selective.s"].reshape(STEPS, 80, 80)
-    before, after = centroid(sel[START - 20:START]), centroid(sel[-40:])
-    assert before is not None and after is not None, "the peak vanished"
-    return float(np.hypot(*(after - (before + np.array(V) * (STEPS - 20 - START)))))
+    err = follow_error(sel, START, V)[3]
+    assert err is not None, "the peak vanished"
+    return err
 
 
 def test_drift_shifts_frames():

@@ -25,3 +25,17 @@ def centroid(spikes: np.ndarray) -> np.ndarray | None:
     """Mean (row, col) of the spiking pixels of bool[T, H, W] summed over T; None without spikes."""
     rc = np.argwhere(spikes.sum(0) > 0)
     return rc.mean(0) if len(rc) else None
+
+
+def follow_error(selective: np.ndarray, start: int, velocity: tuple[float, float], window: int = 40):
+    """How far the peak ended from where its socket drifted to: (before, end, expected, error px).
+
+    `selective` bool[T, H, W]; `before` is the peak's centroid over the `window // 2` steps before
+    `start`, `end` over the last `window` steps, `expected` = before + velocity * elapsed. Any of
+    them is None when the peak was absent.
+    """
+    T = selective.shape[0]
+    before, end = centroid(selective[start - window // 2:start]), centroid(selective[-window:])
+    expected = None if before is None else before + np.asarray(velocity) * (T - window // 2 - start)
+    err = None if end is None or expected is None else float(np.hypot(*(end - expected)))
+    return before, end, expected, err

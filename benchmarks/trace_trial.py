@@ -1,0 +1,42 @@
+"""Trace one closed-loop trial: every 100 steps the plug tip, the actor's spikes per direction and
+the selective peak's centroid, to see whether the peak follows its socket while the arm moves.
+
+Usage: python benchmarks/trace_trial.py --seed 5 --target usb [--rig full] [--set KEY=VALUE ...]
+(native backend; `--set tracking.period=0` shows the paper's frozen peak).
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from neurojax.commands import trials as cmd
+from neurojax.pipeline.drift import centroid
+from robot import trial
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seed", type=int, default=5)
+    ap.add_argument("--target", default="usb")
+    ap.add_argument("--rig", choices=["cpu", "full"], default="full")
+    ap.add_argument("--time-limit", type=float, default=30.0)
+    ap.add_argument("--set", action="extend", nargs="+", default=[])
+    a = ap.parse_args()
+    args = argparse.Namespace(backend="native", rig=a.rig, set=a.set, robot_config=None, config=None,
+                              numerics=None, time_limit=a.time_limit)
+    loop, _ = cmd.build(args)
+    log = trial.run_native(loop, [a.seed], [a.target])
+    rec = trial.record(loop, log, 0, a.target)
+    n = rec["steps"]
+    sp = trial.unpack(loop, log.packed[0, :n])
+    print({k: rec[k] for k in ("visited", "classifications", "eb2_onset_step", "contact", "success", "offset_mm")})
+    act, sel = sp["actor"].reshape(n, -1), sp["selective"].reshape(n, *loop.labels.shape)
+    print("step  tip (mm)  actor [-z,-y,+y,+x,-x]  peak centroid (row, col)")
+    for t in range(0, n, 100):
+        c = centroid(sel[t:t + 100])
+        print(t, (log.tip[0, t] * 1e3).round(1), act[t:t + 100].sum(0), None if c is None else c.round(1))
+
+
+if __name__ == "__main__":
+    main()

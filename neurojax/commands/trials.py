@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 
 RIG_SECTIONS = ("camera.", "dvs.", "tremor.", "scene.")
@@ -95,8 +96,10 @@ def chunk_runner(loop, energy=None, perturb=None):
         seeds, targets = [it["seed"] for it in items], [it["target"] for it in items]
         kw = {"perturb": perturb} if perturb is not None else {}
         if loop.arm.spec.backend == "mjx":
+            t0 = time.perf_counter()
             kw["progress"] = lambda t, total, ended: print(
-                f"  step {t}/{total}: {ended}/{len(items)} trials ended", flush=True)
+                f"  step {t}/{total}: {ended}/{len(items)} trials ended, {time.perf_counter() - t0:.1f} s",
+                flush=True)
         log = trial.run_batch(loop, seeds, targets, **kw)
         return [trial.record(loop, log, i, t, energy) for i, t in enumerate(targets)]
     return run_chunk

@@ -23,6 +23,7 @@ import jax
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from neurojax import dvs  # noqa: E402
 from neurojax.commands import trials as cmd  # noqa: E402
 from robot import trial  # noqa: E402
 
@@ -37,7 +38,11 @@ def main() -> None:
     ap.add_argument("--energy", action="store_true", help="include the per-trial energy estimate in the sweep")
     ap.add_argument("--segment", type=int, default=trial.SEGMENT, help="mjx: control steps per device call")
     ap.add_argument("--set", action="extend", nargs="+", default=[])
+    ap.add_argument("--unroll", choices=["auto", "on", "off"], default="auto",
+                    help="DVS sub-sample scan: platform default (neurojax.dvs.UNROLL), unrolled or rolled")
     a = ap.parse_args()
+    if a.unroll != "auto":
+        dvs.UNROLL[jax.default_backend()] = a.unroll == "on"
     dt = 0.02
     args = argparse.Namespace(backend=a.backend, rig=a.rig, set=a.set, robot_config=None, config=None,
                               numerics=None, time_limit=a.steps * dt)
@@ -47,7 +52,7 @@ def main() -> None:
     seeds = list(range(a.batch))
     targets = [loop.pipe.classes[i % 4] for i in seeds]
     res = {"backend": a.backend, "rig": info["rig"], "batch": a.batch, "steps": loop.steps,
-           "device": str(jax.devices()[0]), "cpu_count": os.cpu_count(), "build_s": round(build_s, 2)}
+           "device": str(jax.devices()[0]), "unroll": dvs.UNROLL.get(jax.default_backend(), 1), "cpu_count": os.cpu_count(), "build_s": round(build_s, 2)}
     if a.backend == "native":
         t = time.perf_counter()
         trial.run_native(loop, seeds, targets)

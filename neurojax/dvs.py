@@ -134,14 +134,19 @@ def step(params: DVSParams, state: DVSState, key: jax.Array,
     return frame_bin(lambda frame: frame, params, state, key, log_frames)
 
 
+UNROLL: dict[str, bool | int] = {"cpu": True}  # sub-sample scan unroll per platform (others: rolled)
+
+
 def frame_bin(render: Callable, params: DVSParams, state: DVSState, key: jax.Array,
-              poses, unroll: bool | int = True) -> tuple[DVSState, jax.Array, jax.Array]:
+              poses, unroll: bool | int | None = None) -> tuple[DVSState, jax.Array, jax.Array]:
     """Render each sub-sample pose with `render(pose) -> f32[H, W]` and sense one bin, like `step`.
 
     Rendering happens inside the scan, so only one sub-sample frame per trial is live at a time.
-    `poses` is any pytree with a leading [n_sub] axis (e.g. robot.camera.Pose). The scan is unrolled
-    by default: XLA:CPU runs a render inside a while loop ~4x slower than unrolled.
+    `poses` is any pytree with a leading [n_sub] axis (e.g. robot.camera.Pose). `unroll=None` takes
+    `UNROLL` of the platform: XLA:CPU runs a render inside a while loop ~4x slower than unrolled.
     """
+    if unroll is None:
+        unroll = UNROLL.get(jax.default_backend(), 1)
     n_sub = jax.tree_util.tree_leaves(poses)[0].shape[0]
     dt = params.bin_s / n_sub
 

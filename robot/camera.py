@@ -248,6 +248,6 @@ def socket_boxes(cfg: RigConfig, cam: Camera, pose: Pose) -> np.ndarray:
 
 
 def frame_bin(board: Board, cam: Camera, params: dvs.DVSParams, state: dvs.DVSState, key: jax.Array,
-              poses: Pose, unroll: bool | int = True) -> tuple[dvs.DVSState, jax.Array, jax.Array]:
+              poses: Pose, unroll: bool | int | None = None) -> tuple[dvs.DVSState, jax.Array, jax.Array]:
     """Render and sense one 20 ms bin from `poses` (Pose with [n_sub] axis); see `dvs.frame_bin`."""
     return dvs.frame_bin(partial(render, board, cam), params, state, key, poses, unroll)

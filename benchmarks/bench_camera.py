@@ -1,13 +1,16 @@
 """Event frames per second: one 20 ms DVS bin (render n_sub sub-samples at 640x480 + DVS + 80x80 pooling), batch B.
 
-Usage: python benchmarks/bench_camera.py --batch 1 [--reps 5] [--no-unroll] [--render-only]
+Usage: python benchmarks/bench_camera.py --batch 1 [--reps 5] [--no-unroll] [--render-only] [--kernel xla|pallas]
 Prints one JSON line; compile time is reported apart from the steady-state time. --render-only times
 one 640x480 `render` alone (board compiled in, pose a jit argument, as for the robot's camera).
+--kernel picks `frame_bin`'s implementation (robot/camera.py `kernel_choice`; default: pallas on GPU,
+xla elsewhere; pallas off GPU runs interpreted, slowly).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 import jax
@@ -25,7 +28,10 @@ def main() -> None:
     ap.add_argument("--no-unroll", action="store_true", help="keep the sub-sample scan rolled")
     ap.add_argument("--set", action="append", default=[], help="config override, e.g. dvs.n_sub=10")
     ap.add_argument("--render-only", action="store_true", help="time one render, no DVS")
+    ap.add_argument("--kernel", choices=("xla", "pallas"), help="frame_bin implementation (default: by backend)")
     a = ap.parse_args()
+    if a.kernel:
+        os.environ["NEUROJAX_CAMERA_KERNEL"] = a.kernel
     cfg = C.load_rig(overrides=a.set)
     board, cam = S.make_board(cfg.scene), C.make_camera(cfg.camera)
     if a.render_only:
@@ -60,7 +66,8 @@ def main() -> None:
     print(json.dumps({
         "bench": "camera_bin", "device": str(jax.devices()[0]), "jax": jax.__version__,
         "batch": a.batch, "width": cam.width, "height": cam.height, "n_sub": n_sub,
-        "primitives": int(board.refl.shape[0]), "unroll": not a.no_unroll, "reps": a.reps,
+        "primitives": int(board.refl.shape[0]), "unroll": not a.no_unroll, "kernel": C.kernel_choice(),
+        "reps": a.reps,
         "compile_s": round(compile_s, 2), "s_per_call": round(per_call, 5),
         "frames_per_s": round(a.batch / per_call, 2), "events_per_frame": float(counts.sum() / a.batch)}))
 

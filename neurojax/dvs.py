@@ -100,19 +100,24 @@ def init(key: jax.Array, params: DVSParams, log_i0: jax.Array) -> DVSState:
     return DVSState(ref=log_i0 + phase, t_since=jnp.full(shape, 1.0, jnp.float32), c_on=c_on, c_off=c_off)
 
 
-def _substep(params: DVSParams, s: DVSState, log_i: jax.Array, dt: jax.Array) -> tuple[DVSState, jax.Array]:
-    """Advance every pixel by dt seconds to `log_i`; returns new state and int32[H, W] event counts."""
+def _substep(refractory_s: jax.Array, leak_rate_hz: jax.Array, s: DVSState, log_i: jax.Array,
+             dt: jax.Array) -> tuple[DVSState, jax.Array]:
+    """Advance every pixel by dt seconds to `log_i`; returns new state and int32[H, W] event counts.
+
+    Select constants are strongly typed f32, so the same code lowers inside the Pallas kernel.
+    """
+    zero = np.float32(0)
     t = s.t_since + dt
-    cap = jnp.maximum(1.0, jnp.floor(dt / jnp.maximum(params.refractory_s, 1e-9) * (1 + 1e-5)))
-    ready = t >= params.refractory_s
-    ref = s.ref - params.leak_rate_hz * dt * s.c_on
+    cap = jnp.maximum(1.0, jnp.floor(dt / jnp.maximum(refractory_s, 1e-9) * (1 + 1e-5)))
+    ready = t >= refractory_s
+    ref = s.ref - leak_rate_hz * dt * s.c_on
     diff = log_i - ref
     n_on = jnp.clip(jnp.floor(diff / s.c_on), 0.0, cap)
     n_off = jnp.clip(jnp.floor(-diff / s.c_off), 0.0, cap)
-    n_on, n_off = jnp.where(ready, n_on, 0.0), jnp.where(ready, n_off, 0.0)
+    n_on, n_off = jnp.where(ready, n_on, zero), jnp.where(ready, n_off, zero)
     n = n_on + n_off
     ref = ref + n_on * s.c_on - n_off * s.c_off
-    return s._replace(ref=ref, t_since=jnp.where(n > 0, 0.0, t)), n.astype(jnp.int32)
+    return s._replace(ref=ref, t_since=jnp.where(n > 0, zero, t)), n.astype(jnp.int32)
 
 
 def _finish(params: DVSParams, key: jax.Array, counts: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -152,7 +157,7 @@ def frame_bin(render: Callable, params: DVSParams, state: DVSState, key: jax.Arr
 
     def body(carry, pose):
         s, c = carry
-        s, n = _substep(params, s, render(pose), dt)
+        s, n = _substep(params.refractory_s, params.leak_rate_hz, s, render(pose), dt)
         return (s, c + n), None
 
     (state, counts), _ = jax.lax.scan(body, (state, jnp.zeros(state.ref.shape, jnp.int32)), poses,

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from functools import partial
 from pathlib import Path
 from typing import NamedTuple
@@ -247,7 +248,25 @@ def socket_boxes(cfg: RigConfig, cam: Camera, pose: Pose) -> np.ndarray:
     return np.concatenate([uv.min(1), uv.max(1)], 1)
 
 
+def kernel_choice() -> str:
+    """`frame_bin`'s implementation: $NEUROJAX_CAMERA_KERNEL (xla | pallas), else xla (until pallas is timed)."""
+    choice = os.environ.get("NEUROJAX_CAMERA_KERNEL", "auto")
+    if choice not in ("auto", "xla", "pallas"):
+        raise ValueError(f"NEUROJAX_CAMERA_KERNEL={choice!r}; valid: auto, xla, pallas")
+    if choice == "auto":
+        return "xla"
+    return choice
+
+
 def frame_bin(board: Board, cam: Camera, params: dvs.DVSParams, state: dvs.DVSState, key: jax.Array,
               poses: Pose, unroll: bool | int | None = None) -> tuple[dvs.DVSState, jax.Array, jax.Array]:
-    """Render and sense one 20 ms bin from `poses` (Pose with [n_sub] axis); see `dvs.frame_bin`."""
+    """Render and sense one 20 ms bin from `poses` (Pose with [n_sub] axis); see `dvs.frame_bin`.
+
+    On GPU this is the fused Pallas kernel of robot/camera_kernel.py (same results; see
+    `kernel_choice`); elsewhere XLA renders each sub-sample frame. Pallas off GPU runs interpreted.
+    """
+    if kernel_choice() == "pallas":
+        from robot import camera_kernel
+        return camera_kernel.frame_bin(board, cam, params, state, key, poses, unroll,
+                                       interpret=jax.default_backend() != "gpu")
     return dvs.frame_bin(partial(render, board, cam), params, state, key, poses, unroll)

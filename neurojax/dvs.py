@@ -139,7 +139,7 @@ def step(params: DVSParams, state: DVSState, key: jax.Array,
     return frame_bin(lambda frame: frame, params, state, key, log_frames)
 
 
-UNROLL: dict[str, bool | int] = {"cpu": True}  # sub-sample scan unroll per platform (others: rolled)
+UNROLL: dict[str, bool | int] = {}  # sub-sample scan unroll per platform, where not the default (unrolled)
 
 
 def frame_bin(render: Callable, params: DVSParams, state: DVSState, key: jax.Array,
@@ -148,10 +148,11 @@ def frame_bin(render: Callable, params: DVSParams, state: DVSState, key: jax.Arr
 
     Rendering happens inside the scan, so only one sub-sample frame per trial is live at a time.
     `poses` is any pytree with a leading [n_sub] axis (e.g. robot.camera.Pose). `unroll=None` takes
-    `UNROLL` of the platform: XLA:CPU runs a render inside a while loop ~4x slower than unrolled.
+    `UNROLL` of the platform, unrolled by default: XLA:CPU runs a render inside a while loop ~4x
+    slower than unrolled (a rolled scan compiles faster; not yet timed on a GPU).
     """
     if unroll is None:
-        unroll = UNROLL.get(jax.default_backend(), 1)
+        unroll = UNROLL.get(jax.default_backend(), True)
     n_sub = jax.tree_util.tree_leaves(poses)[0].shape[0]
     dt = params.bin_s / n_sub
 

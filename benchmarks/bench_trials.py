@@ -52,7 +52,8 @@ def main() -> None:
     seeds = list(range(a.batch))
     targets = [loop.pipe.classes[i % 4] for i in seeds]
     res = {"backend": a.backend, "rig": info["rig"], "batch": a.batch, "steps": loop.steps,
-           "device": str(jax.devices()[0]), "unroll": dvs.UNROLL.get(jax.default_backend(), True), "cpu_count": os.cpu_count(), "build_s": round(build_s, 2)}
+           "device": str(jax.devices()[0]), "unroll": dvs.UNROLL.get(jax.default_backend(), True),
+           "cpu_count": os.cpu_count(), "build_s": round(build_s, 2)}
     if a.backend == "native":
         t = time.perf_counter()
         trial.run_native(loop, seeds, targets)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 
-
 from neurojax.commands import trials as cmd
 from neurojax.pipeline.drift import centroid
 from robot import trial

@@ -166,11 +166,11 @@ def _nearest(x: jax.Array, y: jax.Array, centres: jax.Array) -> list[jax.Array]:
 
 
 def _pick(masks: list[jax.Array], v: jax.Array, default: float | None = None) -> jax.Array:
-    """Per pixel, v[s] for the first group s < n whose mask holds (v f32[n]), else `default` (or v[n-1]).
+    """Per pixel, v[s] for the first group s < n whose mask holds (v f32[n] or n scalars), else `default` (or v[n-1]).
 
     Elementwise selects, not a gather, so the render stays one vectorised fusion.
     """
-    n = v.shape[0]
+    n = len(v)
     out = v[n - 1] if default is None else jnp.float32(default)
     for s in reversed(range(n - 1 if default is None else n)):
         out = jnp.where(masks[s], v[s], out)
@@ -249,12 +249,10 @@ def socket_boxes(cfg: RigConfig, cam: Camera, pose: Pose) -> np.ndarray:
 
 
 def kernel_choice() -> str:
-    """`frame_bin`'s implementation: $NEUROJAX_CAMERA_KERNEL (xla | pallas), else xla (until pallas is timed)."""
-    choice = os.environ.get("NEUROJAX_CAMERA_KERNEL", "auto")
-    if choice not in ("auto", "xla", "pallas"):
-        raise ValueError(f"NEUROJAX_CAMERA_KERNEL={choice!r}; valid: auto, xla, pallas")
-    if choice == "auto":
-        return "xla"
+    """`frame_bin`'s implementation: $NEUROJAX_CAMERA_KERNEL, xla (default until pallas is timed on a GPU) or pallas."""
+    choice = os.environ.get("NEUROJAX_CAMERA_KERNEL", "xla")
+    if choice not in ("xla", "pallas"):
+        raise ValueError(f"NEUROJAX_CAMERA_KERNEL={choice!r}; valid: xla, pallas")
     return choice
 
 
@@ -262,8 +260,8 @@ def frame_bin(board: Board, cam: Camera, params: dvs.DVSParams, state: dvs.DVSSt
               poses: Pose, unroll: bool | int | None = None) -> tuple[dvs.DVSState, jax.Array, jax.Array]:
     """Render and sense one 20 ms bin from `poses` (Pose with [n_sub] axis); see `dvs.frame_bin`.
 
-    On GPU this is the fused Pallas kernel of robot/camera_kernel.py (same results; see
-    `kernel_choice`); elsewhere XLA renders each sub-sample frame. Pallas off GPU runs interpreted.
+    XLA renders each sub-sample frame; with `kernel_choice()` "pallas" the fused kernel of
+    robot/camera_kernel.py computes the same bin (interpreted off GPU).
     """
     if kernel_choice() == "pallas":
         from robot import camera_kernel

@@ -115,15 +115,6 @@ def _pack(board: Board, cam: Camera, sensor: tuple, poses: Pose) -> jax.Array:
     return jnp.pad(flat, (0, lay.size - flat.shape[0]))
 
 
-def _pick(masks: list, vals: list, default: float | None = None):
-    """`camera._pick` over a list of scalars: per pixel, vals[s] of the first group s whose mask holds."""
-    n = len(vals)
-    out = vals[n - 1] if default is None else jnp.float32(default)
-    for s in reversed(range(n - 1 if default is None else n)):
-        out = jnp.where(masks[s], vals[s], out)
-    return out
-
-
 def _dirs(get, la: _LayerAt, s: int) -> list[tuple]:
     """Group s's direction vectors (x, y) as scalars."""
     return [(get(la.dirs + (s * la.n_dirs + d) * 2), get(la.dirs + (s * la.n_dirs + d) * 2 + 1))
@@ -138,7 +129,7 @@ def _planes(get, sl: _Slot, s: int) -> list[tuple[int, int, jax.Array]]:
 
 def _paint_layer(get, la: _LayerAt, shade, masks: list, x, y, inv_fp):
     """`camera._paint_layer` on packed scalars: the same operations in the same order."""
-    pick = partial(_pick, masks)
+    pick = partial(camera._pick, masks)
     dirs = [_dirs(get, la, s) for s in range(la.n_groups)]
     proj = [x * pick([dirs[s][d][0] for s in range(la.n_groups)])
             + y * pick([dirs[s][d][1] for s in range(la.n_groups)]) for d in range(la.n_dirs)]
@@ -270,7 +261,7 @@ def _tile_uniform(lay: _Layout, get, k: jax.Array, i0, j0, th: int, tw: int):
     cand = _candidates(get, lay, box)
     sat = [jax.lax.cond(c, partial(_saturated, get, lay.sockets, s, shade, box, margin),
                         lambda c=c: (c, shade)) for s, c in enumerate(cand)]  # out of reach: masked below
-    shade = _pick(cand, [sh for _, sh in sat])
+    shade = camera._pick(cand, [sh for _, sh in sat])
     for c, (sat_s, sh) in zip(cand, sat):
         ok = ok & (~c | (sat_s & (sh == shade)))
     hit_value = jnp.log(get(lay.board + 1) * shade + camera._EPS_I)

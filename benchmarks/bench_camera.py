@@ -3,8 +3,8 @@
 Usage: python benchmarks/bench_camera.py --batch 1 [--reps 5] [--no-unroll] [--render-only] [--kernel xla|pallas]
 Prints one JSON line; compile time is reported apart from the steady-state time. --render-only times
 one 640x480 `render` alone (board compiled in, pose a jit argument, as for the robot's camera).
---kernel picks `frame_bin`'s implementation (robot/camera.py `kernel_choice`; default xla; pallas off
-GPU runs interpreted, slowly).
+--kernel picks `frame_bin`'s implementation (robot/camera.py `kernel_choice`; default pallas on a GPU,
+xla elsewhere; pallas off GPU runs interpreted, slowly).
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ def main() -> None:
     ap.add_argument("--no-unroll", action="store_true", help="keep the sub-sample scan rolled")
     ap.add_argument("--set", action="append", default=[], help="config override, e.g. dvs.n_sub=10")
     ap.add_argument("--render-only", action="store_true", help="time one render, no DVS")
-    ap.add_argument("--kernel", choices=("xla", "pallas"), help="frame_bin implementation (default: $NEUROJAX_CAMERA_KERNEL or xla)")
+    ap.add_argument("--kernel", choices=("xla", "pallas"), help="frame_bin implementation (default: $NEUROJAX_CAMERA_KERNEL, else pallas on GPU, xla off it)")
     a = ap.parse_args()
     if a.kernel:
         os.environ["NEUROJAX_CAMERA_KERNEL"] = a.kernel

@@ -249,8 +249,12 @@ def socket_boxes(cfg: RigConfig, cam: Camera, pose: Pose) -> np.ndarray:
 
 
 def kernel_choice() -> str:
-    """`frame_bin`'s implementation: $NEUROJAX_CAMERA_KERNEL, xla (default until pallas is timed on a GPU) or pallas."""
-    choice = os.environ.get("NEUROJAX_CAMERA_KERNEL", "xla")
+    """`frame_bin`'s implementation: $NEUROJAX_CAMERA_KERNEL (xla or pallas), else pallas on a GPU, xla elsewhere.
+
+    Pallas is 1.6-1.8x faster on an H100 (BENCHMARKS.md); off a GPU it only runs interpreted.
+    """
+    default = "pallas" if jax.default_backend() == "gpu" else "xla"
+    choice = os.environ.get("NEUROJAX_CAMERA_KERNEL", default)
     if choice not in ("xla", "pallas"):
         raise ValueError(f"NEUROJAX_CAMERA_KERNEL={choice!r}; valid: xla, pallas")
     return choice

@@ -110,6 +110,8 @@ def test_glare_turns_skip_off_and_odd_sizes_pad():
 
 def test_camera_frame_bin_dispatch(monkeypatch):
     monkeypatch.delenv("NEUROJAX_CAMERA_KERNEL", raising=False)
+    assert C.kernel_choice() == ("pallas" if jax.default_backend() == "gpu" else "xla")
+    monkeypatch.setenv("NEUROJAX_CAMERA_KERNEL", "xla")
     assert C.kernel_choice() == "xla"
     monkeypatch.setenv("NEUROJAX_CAMERA_KERNEL", "pallas")
     assert C.kernel_choice() == "pallas"

@@ -361,7 +361,7 @@ def run_batch(loop: Loop, seeds, targets, **kw) -> StepLog:
 def unpack(loop: Loop, packed: np.ndarray) -> dict[str, np.ndarray]:
     """uint8[T, nbytes] -> population -> bool[T, *shape]."""
     T = packed.shape[0]
-    bits = np.unpackbits(packed, axis=1, count=sum(loop.sizes)).astype(bool)
+    bits = np.unpackbits(packed, axis=1, count=sum(loop.sizes)).view(bool)  # 0/1 bytes: a free view
     out, lo = {}, 0
     for k, n in zip(loop.pops, loop.sizes):
         out[k] = bits[:, lo:lo + n].reshape((T,) + tuple(loop.pipe.net.spec.populations[k].shape))
@@ -369,19 +369,15 @@ def unpack(loop: Loop, packed: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-def _peak_socket(loop: Loop, sel: np.ndarray) -> np.ndarray:
+def _peak_socket(loop: Loop, counts: np.ndarray) -> np.ndarray:
     """int[T]: socket (home quadrant) holding most selective-DNF spikes per step, -1 below peak_min."""
-    T = sel.shape[0]
-    flat = sel.reshape(T, -1)
-    lab = loop.labels.reshape(-1)
-    counts = np.stack([flat[:, lab == i].sum(1) for i in range(len(loop.pipe.classes))], 1)
-    return np.where(flat.sum(1) >= loop.pipe.cfg.run.peak_min, counts.argmax(1), -1)
+    return np.where(counts.sum(1) >= loop.pipe.cfg.run.peak_min, counts.argmax(1), -1)
 
 
-def _seen_socket(loop: Loop, sel: np.ndarray, tl: dict) -> np.ndarray:
+def _seen_socket(loop: Loop, counts: np.ndarray, tl: dict) -> np.ndarray:
     """int[T]: socket under the selective peak per step; where there is none, that of the last settled peak."""
-    peak = _peak_socket(loop, sel)
-    last = np.full(sel.shape[0], -1)
+    peak = _peak_socket(loop, counts)
+    last = np.full(counts.shape[0], -1)
     for step, name in zip(tl["visit_steps"], tl["visited"]):
         last[step - 1:] = loop.pipe.classes.index(name)
     return np.where(peak >= 0, peak, last)
@@ -418,11 +414,12 @@ def trial_energy_mj(loop: Loop, spikes: dict[str, np.ndarray], energy: EnergyMod
 
 def record(loop: Loop, log: StepLog, i: int, target: str, energy: EnergyModel | None = None) -> dict:
     """One trial's record (docs/trials.md, "Record fields") from row i of a StepLog."""
-    from neurojax.pipeline.timeline import timeline
+    from neurojax.pipeline.timeline import socket_counts, timeline
     classes, arm = loop.pipe.classes, loop.arm
     n = int(log.active[i].sum())
     spikes = unpack(loop, log.packed[i, :n])
-    tl = timeline(spikes, classes, loop.labels, loop.pipe.classifier_out, loop.pipe.cfg.run.peak_min) if n else None
+    counts = socket_counts(spikes["selective"], loop.labels, len(classes)) if n else None
+    tl = timeline(spikes, classes, None, loop.pipe.classifier_out, loop.pipe.cfg.run.peak_min, counts=counts) if n else None
     ti = classes.index(target)
     hit = np.flatnonzero(log.contact[i, :n])
     c = int(hit[0]) if hit.size else None
@@ -434,7 +431,7 @@ def record(loop: Loop, log: StepLog, i: int, target: str, energy: EnergyModel | 
     # answers a few steps after the gate closed), the socket the last settled peak was on
     cls_list, correct = [], 0
     if tl:
-        seen = _seen_socket(loop, spikes["selective"], tl)
+        seen = _seen_socket(loop, counts, tl)
         onset = tl["eb2_onset_step"] or n + 1
         for e in tl["classifications"]:
             if e["step"] < onset:
@@ -459,7 +456,7 @@ def record(loop: Loop, log: StepLog, i: int, target: str, energy: EnergyModel | 
         "classification_correct_fraction": correct / len(cls_list) if cls_list else float("nan"),
         "eb1_cos_step": tl["cos_step"] if tl else None,
         "eb2_onset_step": tl["eb2_onset_step"] if tl else None,
-        "spike_counts": {k: int(v.sum()) for k, v in spikes.items()},
+        "spike_counts": {k: int(np.count_nonzero(v)) for k, v in spikes.items()},
         "energy_mj": e_mj,
         "bad": bool(log.bad[i, :max(n, 1)].any()),
     }

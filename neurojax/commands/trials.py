@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 RIG_SECTIONS = ("camera.", "dvs.", "tremor.", "scene.")
@@ -101,7 +103,8 @@ def chunk_runner(loop, energy=None, perturb=None):
                 f"  step {t}/{total}: {ended}/{len(items)} trials ended, {time.perf_counter() - t0:.1f} s",
                 flush=True)
         log = trial.run_batch(loop, seeds, targets, **kw)
-        return [trial.record(loop, log, i, t, energy) for i, t in enumerate(targets)]
+        with ThreadPoolExecutor(min(len(targets), os.cpu_count() or 1)) as pool:  # numpy frees the GIL
+            return list(pool.map(lambda it: trial.record(loop, log, *it, energy), enumerate(targets)))
     return run_chunk
 
 

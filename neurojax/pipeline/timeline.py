@@ -16,8 +16,8 @@ def first(steps: np.ndarray) -> int | None:
 def socket_counts(selective: np.ndarray, labels: np.ndarray, n: int) -> np.ndarray:
     """int[T, n]: spiking selective-DNF neurons per step in each socket's region."""
     T = selective.shape[0]
-    onehot = np.eye(n, dtype=np.int32)[labels.reshape(-1)]
-    return selective.reshape(T, -1).astype(np.int32) @ onehot
+    onehot = np.eye(n, dtype=np.float32)[labels.reshape(-1)]  # f32 matmul runs in BLAS; counts < 2**24 stay exact
+    return (selective.reshape(T, -1).astype(np.float32) @ onehot).astype(np.int32)
 
 
 def timeline(spikes: dict[str, np.ndarray], classes: tuple[str, ...], labels: np.ndarray | None,

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
@@ -211,3 +212,23 @@ def test_train_init_weights(tiny):
     params, _ = train.train(cfg, x[:4], y[:4], log=lambda s: None)
     for a, b in zip(deploy.export(params, cfg.model).w, w.w):
         np.testing.assert_array_equal(a, b)
+
+
+def test_artefacts_drive_augment():
+    """augment applies exactly the artefacts draw_artefacts reports (benchmarks/classifier_errors.py relies on it)."""
+    quad = np.zeros((3, 80, 80), bool)
+    quad[:, 35:45, 30:50] = True                   # a 20 x 10 px socket, every step
+    base = dict(shift_px=0, centre_jitter_px=0.0, dropout_max=0.0, p_gated_lif=0.0, clip_min=1.0, clip_max=1.0)
+    none = cdata.DataConfig(**base, p_disc=0.0, p_box=0.0)
+    assert cdata.draw_artefacts(none, 7, 1, (3, 40, 40)).clip == "none"
+    np.testing.assert_array_equal(cdata.augment(none, quad, 7, 1), quad[:, 20:60, 20:60])
+    disc = cdata.DataConfig(**{**base, "clip_min": 0.5, "clip_max": 0.5}, p_disc=1.0)
+    a = cdata.draw_artefacts(disc, 7, 1, (3, 40, 40))
+    assert a.clip == "disc" and math.isnan(a.dense_half) and a.keep.all()
+    kept = cdata.augment(disc, quad, 7, 1)
+    assert 0 < kept.sum() < quad.sum() and not kept[:, 15:25, 10].any()   # the socket's ends are cut
+    dense = cdata.DataConfig(**base, p_dense=1.0, dense_min=3.0, dense_max=3.0)
+    a = cdata.draw_artefacts(dense, 7, 1, (3, 40, 40))
+    assert a.dense_half == 3.0
+    ys, xs = np.nonzero(cdata.augment(dense, quad, 7, 1)[0])
+    assert np.ptp(ys) <= 6 and np.ptp(xs) <= 6

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from functools import lru_cache
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -186,13 +187,44 @@ def dense_gate(tot: np.ndarray, half_size: float, jitter=(0, 0), smooth: int = 2
     return (np.abs(yy - py) <= half_size) & (np.abs(xx - px) <= half_size)
 
 
+class Artefacts(NamedTuple):
+    """One sample's random gating artefacts (`draw_artefacts`), applied by `augment`."""
+    shift: tuple[int, int]        # crop offset (dy, dx), px
+    clip: str                     # "disc", "box" or "none"
+    centre_jitter: tuple[float, float]  # clip window centre offset (dy, dx), px
+    scale: float                  # clip radius / half-size in socket half-extents
+    stretch: tuple[float, float]  # box half-size factors (y, x); (1, 1) unless clip == "box"
+    dense_half: float             # pipeline-like gate half-size, px; nan: no dense gate
+    dense_jitter: tuple[int, int]
+    drop: float                   # event dropout probability
+    keep: np.ndarray              # bool[T, 40, 40] events that survive the dropout
+    gated_lif: bool               # passed through the RN gated-field LIF
+
+
+def draw_artefacts(cfg: DataConfig, scene_seed: int, q: int, shape: tuple[int, int, int]) -> Artefacts:
+    """The artefacts of sample (scene_seed, quadrant q) of a bool[T, 40, 40] crop, from default_rng([seed, q])."""
+    g = np.random.default_rng([int(scene_seed), int(q)])
+    dy, dx = g.integers(-cfg.shift_px, cfg.shift_px + 1, 2)
+    r = g.uniform()
+    jy, jx = g.uniform(-1, 1, 2) * cfg.centre_jitter_px
+    scale = g.uniform(cfg.clip_min, cfg.clip_max)
+    clip = "disc" if r < cfg.p_disc else "box" if r < cfg.p_disc + cfg.p_box else "none"
+    stretch = (g.uniform(0.85, 1.15), g.uniform(0.85, 1.15)) if clip == "box" else (1.0, 1.0)
+    dense_half, dense_jitter = math.nan, (0, 0)
+    if cfg.p_dense > 0 and g.uniform() < cfg.p_dense:
+        dense_half, dense_jitter = g.uniform(cfg.dense_min, cfg.dense_max), tuple(g.integers(-1, 2, 2))
+    drop = g.uniform(0, cfg.dropout_max)
+    keep = g.uniform(size=shape) >= drop
+    return Artefacts((int(dy), int(dx)), clip, (jy, jx), scale, stretch, dense_half, dense_jitter, drop, keep,
+                     bool(g.uniform() < cfg.p_gated_lif))
+
+
 def augment(cfg: DataConfig, quad: np.ndarray, scene_seed: int, q: int) -> np.ndarray:
     """Crop quadrant q (bool[T, 80, 80] -> bool[T, 40, 40]) and apply the gating artefacts."""
-    g = np.random.default_rng([int(scene_seed), int(q)])
     T, H, W = quad.shape
     half = H // 2
-    dy, dx = g.integers(-cfg.shift_px, cfg.shift_px + 1, 2)
-    x = np.roll(quad, (int(dy), int(dx)), axis=(1, 2))
+    a = draw_artefacts(cfg, scene_seed, q, (T, half, half))
+    x = np.roll(quad, a.shift, axis=(1, 2))
     x = x[:, half // 2:half // 2 + half, half // 2:half // 2 + half]
     # socket centre and extent from its events (the DNF peak sits on the event mass)
     tot = x.sum(0)
@@ -203,26 +235,18 @@ def augment(cfg: DataConfig, quad: np.ndarray, scene_seed: int, q: int) -> np.nd
     else:
         cy = cx = (half - 1) / 2
         hy = hx = half / 4
-    r = g.uniform()
     yy, xx = np.mgrid[:half, :half]
-    jy, jx = g.uniform(-1, 1, 2) * cfg.centre_jitter_px
-    scale = g.uniform(cfg.clip_min, cfg.clip_max)
-    if r < cfg.p_disc:
-        rad = scale * math.hypot(hy, hx)
-        keep = (yy - cy - jy) ** 2 + (xx - cx - jx) ** 2 <= rad ** 2
-    elif r < cfg.p_disc + cfg.p_box:
-        sy, sx = scale * hy * g.uniform(0.85, 1.15), scale * hx * g.uniform(0.85, 1.15)
-        keep = (np.abs(yy - cy - jy) <= sy) & (np.abs(xx - cx - jx) <= sx)
+    dy, dx = yy - cy - a.centre_jitter[0], xx - cx - a.centre_jitter[1]
+    if a.clip == "disc":
+        keep = dy ** 2 + dx ** 2 <= (a.scale * math.hypot(hy, hx)) ** 2
+    elif a.clip == "box":
+        keep = (np.abs(dy) <= a.scale * hy * a.stretch[0]) & (np.abs(dx) <= a.scale * hx * a.stretch[1])
     else:
         keep = np.ones((half, half), bool)
-    if cfg.p_dense > 0 and g.uniform() < cfg.p_dense:
-        keep = dense_gate(tot, g.uniform(cfg.dense_min, cfg.dense_max), g.integers(-1, 2, 2))
-    x = x & keep[None]
-    drop = g.uniform(0, cfg.dropout_max)
-    x = x & (g.uniform(size=x.shape) >= drop)
-    if g.uniform() < cfg.p_gated_lif:
-        x = gated_lif(x)
-    return x
+    if not math.isnan(a.dense_half):
+        keep = dense_gate(tot, a.dense_half, a.dense_jitter)
+    x = x & keep[None] & a.keep
+    return gated_lif(x) if a.gated_lif else x
 
 
 def _quadrant(scene: np.ndarray, qr: int, qc: int, half: int) -> np.ndarray:

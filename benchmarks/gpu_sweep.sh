@@ -1,27 +1,27 @@
 #!/usr/bin/env bash
-# One GPU call: time the camera bin with both kernels, then run the 250-trial sweep with the faster one.
-# Usage: OUT=DIR bash benchmarks/gpu_sweep.sh   (needs mujoco-mjx; ~8 min on an H100, LIMIT caps the sweep's seconds)
+# One GPU call: camera bin with both kernels, the 250-trial sweep, the MJX trial benchmark at batch 1024.
+# Usage: OUT=DIR bash benchmarks/gpu_sweep.sh   (needs mujoco-mjx; ~7 min on an H100; LIMIT caps the seconds)
+# Everything lands in DIR/gpu_sweep.tgz, re-packed after each stage: the device tool returns at most
+# 8 files per call, and a call cut short still returns the stages that finished.
 set -u
 OUT=${OUT:-runs/gpu_sweep}; mkdir -p "$OUT"
+W=$(mktemp -d)
 export PYTHONUNBUFFERED=1
 T0=$(date +%s)
-for k in pallas xla; do
-  timeout 100 python3 benchmarks/bench_camera.py --batch 256 --reps 5 --kernel $k > "$OUT/cam_$k.json" 2> "$OUT/cam_$k.err"
-  tail -1 "$OUT/cam_$k.json"
+left() { echo $(( ${LIMIT:-585} - ($(date +%s) - T0) )); }
+pack() { tar czf "$OUT/gpu_sweep.tgz" -C "$W" .; }
+for b in 256 1024; do
+  for k in pallas xla; do
+    timeout 100 python3 benchmarks/bench_camera.py --batch $b --reps 5 --kernel $k > "$W/cam_${k}_$b.json" 2> "$W/cam_${k}_$b.err"
+    tail -1 "$W/cam_${k}_$b.json"
+  done
 done
-K=$(python3 - "$OUT" <<'PY'
-import json, sys
-fps = {}
-for k in ("xla", "pallas"):  # a tie (both failed) keeps xla
-    try:
-        fps[k] = json.loads(open(f"{sys.argv[1]}/cam_{k}.json").read().split("\n")[-2])["frames_per_s"]
-    except (OSError, ValueError, IndexError, KeyError):
-        fps[k] = 0
-print(max(fps, key=fps.get))
-PY
-)
-export NEUROJAX_CAMERA_KERNEL=$K; echo "kernel=$K after $(( $(date +%s) - T0 )) s"
-/usr/bin/time -f 'wall %e s' timeout $(( ${LIMIT:-585} - ($(date +%s) - T0) )) python3 -m neurojax.cli trials --n 250 \
-  --target random --seed 0 --backend mjx --rig full --time-limit 30 --chunk 250 --no-energy --out "$OUT/tr250" \
-  > "$OUT/tr250.log" 2>&1
-tail -32 "$OUT/tr250.log"
+pack
+/usr/bin/time -f 'wall %e s' timeout $(( $(left) - 180 )) python3 -m neurojax.cli trials --n 250 --target random --seed 0 \
+  --backend mjx --rig full --time-limit 30 --chunk 250 --no-energy --out "$W/tr250" > "$W/tr250.log" 2>&1
+tail -12 "$W/tr250.log"
+pack
+timeout $(left) python3 benchmarks/bench_trials.py --backend mjx --batch 1024 --steps 200 --rig full \
+  > "$W/trials_1024.json" 2> "$W/trials_1024.err"
+tail -1 "$W/trials_1024.json"
+pack

@@ -35,8 +35,8 @@ def main() -> None:
     x, y = train.make_test_data(cfg)
     pred, _ = deploy.classify_batch(x, a.weights, cfg.eval.batch)
     ok = pred == y
-    seeds = cdata.held_out_seeds(cfg.eval.seed, -(-cfg.eval.n_test // 4))
-    arts = [cdata.draw_artefacts(cfg.data, int(s), k, x.shape[1:]) for s in seeds for k in range(4)][:len(x)]
+    arts = [cdata.draw_artefacts(cfg.data, int(s), k, x.shape[1:]) for s in train.eval_seeds(cfg) for k in range(4)]
+    arts = arts[:len(x)]
     gate = np.array(["dense" if not math.isnan(t.dense_half) else t.clip for t in arts])
     lif = np.array([t.gated_lif for t in arts])
     half = np.array([t.dense_half for t in arts])
@@ -56,7 +56,7 @@ def main() -> None:
     if a.png:
         dense = gate == "dense"
         picks = [np.flatnonzero(m & flat)[:k] for m, k in ((dense & ~ok, 8), (dense & ok, 4), (~dense & ok, 4))]
-        draw(a.png, x, y, pred, [arts[i] for i in range(len(x))], np.concatenate(picks))
+        draw(a.png, x, y, pred, arts, np.concatenate(picks))
 
 
 def draw(path: Path, x, y, pred, arts, idx) -> None:

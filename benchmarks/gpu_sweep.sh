@@ -8,7 +8,9 @@ OUT=${OUT:-runs/gpu_sweep}; mkdir -p "$OUT"
 W=$(mktemp -d)
 export PYTHONUNBUFFERED=1
 T0=$(date +%s)
-left() { echo $(( ${LIMIT:-585} - ($(date +%s) - T0) )); }
+left() {  # seconds left of LIMIT less $1, at least 1 (timeout 0 would mean no limit)
+  local s=$(( ${LIMIT:-585} - ($(date +%s) - T0) - ${1:-0} )); echo $(( s > 1 ? s : 1 ))
+}
 pack() { tar czf "$OUT/gpu_sweep.tgz" -C "$W" .; }
 for b in 256 1024; do
   for k in pallas xla; do
@@ -17,7 +19,7 @@ for b in 256 1024; do
   done
 done
 pack
-/usr/bin/time -f 'wall %e s' timeout $(( $(left) - 180 )) python3 -m neurojax.cli trials --n 250 --target random --seed 0 \
+/usr/bin/time -f 'wall %e s' timeout $(left 180) python3 -m neurojax.cli trials --n 250 --target random --seed 0 \
   --backend mjx --rig full --time-limit 30 --chunk 250 --no-energy --out "$W/tr250" > "$W/tr250.log" 2>&1
 tail -12 "$W/tr250.log"
 pack

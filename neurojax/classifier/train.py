@@ -50,10 +50,14 @@ def make_train_data(cfg: ClassifierConfig) -> tuple[np.ndarray, np.ndarray]:
     return x[:cfg.train.n_train], y[:cfg.train.n_train]
 
 
+def eval_seeds(cfg: ClassifierConfig) -> np.ndarray:
+    """Scene seeds of the held-out set of `cfg` (4 samples per scene, from data.HELD_OUT_BASE)."""
+    return cdata.held_out_seeds(cfg.eval.seed, -(-cfg.eval.n_test // 4))
+
+
 def make_test_data(cfg: ClassifierConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The held-out samples of `cfg` (scene seeds from data.HELD_OUT_BASE)."""
-    n_scenes = -(-cfg.eval.n_test // 4)
-    x, y = cdata.cached_dataset(cfg.data, cdata.held_out_seeds(cfg.eval.seed, n_scenes), cfg.train.cache_dir or None)
+    """The held-out samples of `cfg`: sample 4i + k is quadrant k of scene eval_seeds(cfg)[i]."""
+    x, y = cdata.cached_dataset(cfg.data, eval_seeds(cfg), cfg.train.cache_dir or None)
     return x[:cfg.eval.n_test], y[:cfg.eval.n_test]
 
 

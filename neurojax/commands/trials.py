@@ -103,7 +103,7 @@ def chunk_runner(loop, energy=None, perturb=None):
                 f"  step {t}/{total}: {ended}/{len(items)} trials ended, {time.perf_counter() - t0:.1f} s",
                 flush=True)
         log = trial.run_batch(loop, seeds, targets, **kw)
-        with ThreadPoolExecutor(min(len(targets), os.cpu_count() or 1)) as pool:  # numpy frees the GIL
+        with ThreadPoolExecutor(max(1, min(len(targets), os.cpu_count() or 1))) as pool:  # numpy frees the GIL
             return list(pool.map(lambda it: trial.record(loop, log, *it, energy), enumerate(targets)))
     return run_chunk
 

@@ -232,6 +232,14 @@ class Convolution(Connection):
         """int[n_taps, 2] kernel positions of the non-zero effective taps (static structure)."""
         return np.argwhere(self.effective_kernel()[0] != 0)
 
+    @property
+    def uniform(self) -> bool:
+        """Every kernel entry is used and carries one non-zero weight (a box, e.g. the gate's dilation):
+        then the window sum of the spikes (two cumulative sums) replaces the per-tap adds, exactly in
+        fixed point."""
+        k = self.effective_kernel()[0]
+        return bool(self._used().all() and k.flat[0] != 0 and (k == k.flat[0]).all())
+
     def table(self) -> ConvTable:
         k, pad = self.effective_kernel()
         dt = jnp.int32 if self.fixed else self.dtype
@@ -247,10 +255,13 @@ class Convolution(Connection):
         # 27% faster on the CPU
         masked = self.fixed and x.dtype == jnp.bool_
         src = -p if masked else p
-        acc = jnp.zeros((S0, S1), img.dtype)
-        for n, (i, j) in enumerate(self.taps()):
-            tap = src[i:i + S0, j:j + S1]
-            acc = acc + ((t.w[n] & tap) if masked else t.w[n] * tap)
+        if self.uniform:
+            acc = t.w[0] * _box_sum(p, np.shape(self.kernel), (S0, S1))
+        else:
+            acc = jnp.zeros((S0, S1), img.dtype)
+            for n, (i, j) in enumerate(self.taps()):
+                tap = src[i:i + S0, j:j + S1]
+                acc = acc + ((t.w[n] & tap) if masked else t.w[n] * tap)
         if self.has_pad and self.effective_kernel()[1] != 0:
             acc = acc + t.pad * (img.sum() - _box_sum(p, np.shape(self.kernel), (S0, S1)))
         acc = acc.reshape(-1)

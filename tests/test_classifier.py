@@ -194,6 +194,12 @@ def test_config_rejects_unknown_key():
         cconfig.load_config(None, ["model.chanels=[4, 8]"])
 
 
+def test_training_gate_matches_pipeline_gate():
+    """The pipeline-like training box starts at the pipeline's gate radius: the shipped weights need it."""
+    from neurojax.pipeline import load_config
+    assert cconfig.load_config().data.dense_min == load_config().relational.gate_radius
+
+
 def test_dense_gate_box_around_densest_spot():
     tot = np.zeros((40, 40), np.int64)
     tot[10:14, 5:35] = 1          # a long bar ...

@@ -119,6 +119,21 @@ def test_convolution_equals_its_dense_matrix(S, pad):
         assert conv.mode() == "mixed" and (m < 0).any()
 
 
+@pytest.mark.parametrize("numerics", ["fixed", "float"])
+@pytest.mark.parametrize("n,S", [(21, 80), (5, 7), (15, 6)])
+def test_box_convolution_equals_its_dense_matrix(n, S, numerics):
+    """A uniform box kernel (the gate's dilation) takes the window-sum path; a box larger than the
+    field (not every entry used) keeps the per-tap path. Both equal the dense matrix."""
+    conv = Convolution(kernel=np.full((n, n), 3)).bind("c", (S, S), (S, S), numerics)
+    assert conv.uniform == (n <= 2 * S - 1)
+    x = np.random.default_rng(n).random(S * S) < 0.2
+    got = np.asarray(conv.apply(conv.table(), jnp.asarray(x)))
+    np.testing.assert_array_equal(got, conv.dense_matrix() @ x.astype(np.int64))
+    ragged = np.full((n, n), 3)
+    ragged[0, 0] = 2
+    assert not Convolution(kernel=ragged).bind("c", (S, S), (S, S), numerics).uniform
+
+
 def test_blocksum_alltoall_conv2d():
     w = np.array([[1, 2], [3, 4]])
     bs = BlockSum(weights=w).bind("b", (4, 6), (2, 3), "fixed")

@@ -85,7 +85,7 @@ def test_argument_errors():
 
 def test_write_tuned_config(tmp_path):
     from neurojax.pipeline import load_config
-    radius = nt.config_values(nt.parse_space(["relational.gate_radius=0:9"]))["relational.gate_radius"]
+    radius = nt.config_values(nt.parse_space(["relational.gate_radius=0:12"]))["relational.gate_radius"]
     best = {"inhibitor.to_selective": -35, "classifier.readout.neuron.vth": 14,
             "relational.gate_radius": radius, "nsm.cod_to_selective": -90}
     path = nt.write_tuned_config(best, tmp_path / "tuned.toml", header="# test")

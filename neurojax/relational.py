@@ -40,8 +40,10 @@ def gating(cfg: RelationalConfig, source: str, shape) -> Component:
              Connect("select", "gated", BlockSum(weights=np.full((by, bx), cfg.to_gated)))]
     if cfg.gate_radius:
         n = 2 * cfg.gate_radius + 1
+        pops["gate_row"] = cfg.gate_neuron.spec(shape)
         pops["gate"] = cfg.gate_neuron.spec(shape)
-        conns += [Connect("selective", "gate", Convolution(kernel=np.ones((n, n))), "gate.dilate"),
+        conns += [Connect("selective", "gate_row", Convolution(kernel=np.ones((1, n))), "gate.dilate_x"),
+                  Connect("gate_row", "gate", Convolution(kernel=np.ones((n, 1))), "gate.dilate_y"),
                   Connect("gate", "select", OneToOne(weight=cfg.from_selective))]
     else:
         conns.append(Connect("selective", "select", OneToOne(weight=cfg.from_selective)))

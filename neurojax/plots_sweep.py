@@ -53,13 +53,15 @@ def _xy(record: Mapping, xy: str | tuple[str, str]) -> tuple[float, float]:
 
 def contact_scatter(records: Sequence[Mapping], board_outlines: Sequence[Any], path: str | Path,
                     xy: str | tuple[str, str] = ("contact_x_mm", "contact_y_mm"), success: str = "success",
-                    labels: Sequence[str] | None = None) -> Path:
+                    labels: Sequence[str] | None = None, zones: Sequence[Any] = ()) -> Path:
     """Contact points (mm, board/world frame) over the socket outlines, green = success, red = failure.
 
     Args: board_outlines: polygons, each an array [k, 2] of corners in mm in the frame of the
       contact points, e.g. `socketboard.socket_outlines(rig.scene) * 1e3` (metres -> mm, world frame).
       xy: the contact fields: (x field, y field) or one field holding [x, y].
       labels: optional name per outline, drawn at its centre (e.g. `socketboard.SOCKETS`).
+      zones: optional polygons drawn dashed: where a contact point counts as a success (the plug's
+      footprint overlapping the perimeter reaches beyond the outline).
     Trials without a contact point (None/NaN) are counted in the title, not drawn.
     """
     fig, (ax,) = _figure(width=6.0, height=5.0)
@@ -69,6 +71,9 @@ def contact_scatter(records: Sequence[Mapping], board_outlines: Sequence[Any], p
         if labels is not None:
             cx, cy = corners.mean(0)
             ax.annotate(labels[i], (cx, cy), ha="center", va="center", color="0.4", fontsize=8)
+    for i, poly in enumerate(zones):
+        ax.add_patch(Polygon(np.asarray(poly, np.float64).reshape(-1, 2), closed=True, fill=False,
+                             edgecolor=_OK, linestyle="--", linewidth=0.8, label="success zone" if i == 0 else None))
     pts = np.array([_xy(r, xy) for r in records], np.float64).reshape(-1, 2)
     ok = np.array([bool(r.get(success)) for r in records], bool)
     has = ~np.isnan(pts).any(1)

@@ -214,6 +214,23 @@ def test_contact_scatter_with_real_socket_outlines(tmp_path):
     assert _png(path)
 
 
+def test_success_zones_agree_with_the_success_rule(tmp_path):
+    """The dashed zones of contacts.png bound exactly the tips `controller.socket_under` counts."""
+    import types
+    from neurojax.commands.trials import success_zones
+    from robot import controller
+    rects = np.array([[-0.03, -0.02, 0.012, 0.0045], [0.03, -0.02, 0.016, 0.013],
+                      [-0.03, 0.02, 0.014, 0.0045], [0.03, 0.02, 0.016, 0.0048]])
+    arm = types.SimpleNamespace(socket_rects=rects, spec=types.SimpleNamespace(rim=0.001, plug_half_xy=(0.006, 0.004)))
+    zones = success_zones(arm)
+    for i, z in enumerate(zones):
+        lo, hi = z.min(0) / 1e3, z.max(0) / 1e3
+        for tip, want in ((lo + 1e-5, i), (hi - 1e-5, i), (lo - 1e-4, -1), (hi + 1e-4, -1)):
+            assert int(controller.socket_under(rects, tip, np.array(arm.spec.plug_half_xy), arm.spec.rim)) == want
+    recs = [{"success": True, "contact_x_mm": -30.0, "contact_y_mm": -20.0}]
+    assert _png(plots_sweep.contact_scatter(recs, zones, tmp_path / "z.png", zones=zones))
+
+
 class _Tty(io.StringIO):
     def isatty(self) -> bool:
         return True

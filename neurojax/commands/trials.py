@@ -149,11 +149,21 @@ def format_table(summary: dict) -> str:
     return f"n_trials = {summary['n_trials']}\n" + "\n".join(rows)
 
 
-def plots(records: list[dict], rig, out: Path) -> list[Path]:
+def success_zones(arm) -> np.ndarray:
+    """f64[4, 4, 2] corners (mm, world) of where the plug's centre counts as on each socket's perimeter."""
+    import numpy as np
+    r = np.asarray(arm.socket_rects, np.float64)
+    half = r[:, 2:] / 2 + arm.spec.rim + np.asarray(arm.spec.plug_half_xy)
+    signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
+    return (r[:, None, :2] + signs[None] * half[:, None]) * 1e3
+
+
+def plots(records: list[dict], loop, out: Path) -> list[Path]:
     from neurojax import plots_sweep
     from robot import socketboard
-    outlines = socketboard.socket_outlines(rig.scene) * 1e3
-    return [plots_sweep.contact_scatter(records, outlines, out / "contacts.png", labels=socketboard.SOCKETS),
+    outlines = socketboard.socket_outlines(loop.rig.scene) * 1e3
+    return [plots_sweep.contact_scatter(records, outlines, out / "contacts.png", labels=socketboard.SOCKETS,
+                                        zones=success_zones(loop.arm)),
             plots_sweep.success_by_target(records, out / "success_by_target.png"),
             plots_sweep.histograms(records, ["offset_mm", "time_to_contact_s"], out / "histograms.png")]
 
@@ -177,7 +187,7 @@ def main(args) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(format_table(summary))
-    written = plots(records, loop.rig, args.out)
+    written = plots(records, loop, args.out)
     if args.render is not None:
         written.append(render_strip(args, items, args.render, args.out / f"trial_{args.render}.png"))
     print("wrote " + ", ".join(str(p) for p in [args.out / "records.csv", args.out / "summary.json", *written]),

@@ -149,7 +149,7 @@ def format_table(summary: dict) -> str:
     return f"n_trials = {summary['n_trials']}\n" + "\n".join(rows)
 
 
-def success_zones(arm) -> np.ndarray:
+def success_zones(arm):
     """f64[4, 4, 2] corners (mm, world) of where the plug's centre counts as on each socket's perimeter."""
     import numpy as np
     r = np.asarray(arm.socket_rects, np.float64)

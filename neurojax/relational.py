@@ -29,9 +29,10 @@ def gating(cfg: RelationalConfig, source: str, shape) -> Component:
 
     The paper's four quadrant matrices M_ij are identity maps scaled by `to_gated` (its weight table
     gives one value): each gated pixel sums the same pixel of the four quadrants. With
-    `gate_radius` r > 0 the selective DNF opens the gate through a relay field that fires within a
+    `gate_radius` r > 0 the selective DNF opens the gate through relay fields that fire within a
     (2r+1)^2 box around each peak spike, so a peak smaller than its socket still passes the whole
-    socket (the paper: "the activation peak should be marginally larger than the socket").
+    socket (the paper: "the activation peak should be marginally larger than the socket"). The box
+    is a row OR (`gate_row`) then a column OR (`gate`): 2(2r+1) synapses per neuron, not (2r+1)^2.
     """
     by, bx = cfg.blocks
     gated_shape = (shape[0] // by, shape[1] // bx)

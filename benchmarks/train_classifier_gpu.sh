@@ -3,9 +3,8 @@
 # Usage: OUT=DIR [BUDGET=440] bash benchmarks/train_classifier_gpu.sh   (needs flax/optax; ~8 min on an H100)
 # Senses the training scenes and both held-out seeds once into /tmp/c, then trains W1 (fresh init, the
 # default 45-epoch schedule: the shipped file is its epoch-42 checkpoint) and W2 (a fine-tune of the
-# weights in the package; in session 5 those were the previous, gate-7 weights) in parallel, each stopped
-# by the time guard with its last per-epoch
-# checkpoint kept, and evaluates each on held-out seed 1 (validation) and seed 0 (test).
+# weights in the package; in session 5 those were the previous, gate-7 weights) in parallel, each
+# stopped by the time guard with its last per-epoch checkpoint kept, and evaluates each on held-out seed 1 (validation) and seed 0 (test).
 # Everything lands in DIR/cls.tgz too: the device tool returns at most 8 files per call.
 set -u
 OUT=${OUT:-runs/cls_gpu}; mkdir -p "$OUT"

@@ -86,6 +86,20 @@ def test_gate_passes_only_the_selected_socket():
     assert g[17:23, 15:25].sum() > 0 and g.sum() == g[17:23, 15:25].sum()
 
 
+def test_gate_opens_the_box_around_each_peak_spike():
+    """The row OR then the column OR open exactly the (2r+1)^2 box around a peak spike (clipped at
+    the field's edge), two connections later."""
+    r = CFG.relational.gate_radius
+    peak = np.zeros((6, 80, 80), bool)
+    peak[0, 40, 50] = peak[0, 2, 77] = True
+    comp = merge(relay("selective", "peak", (80, 80)), gating(CFG.relational, "input", (80, 80)))
+    gate = simulate(comp, {"peak": peak, "input": np.zeros_like(peak)}, ["gate"], 6)["gate"]
+    want = np.zeros((80, 80), bool)
+    want[40 - r:41 + r, 50 - r:51 + r] = want[:3 + r, 77 - r:] = True
+    assert [bool(g.any()) for g in gate] == [False, False, False, True, False, False]
+    np.testing.assert_array_equal(gate[3], want)
+
+
 @pytest.mark.parametrize("cls, user", [(0, 0), (1, 0), (2, 3), (3, 3)])
 def test_circuits_truth_table(cls, user):
     comp = merge(relay("cls", "c", 4), circuits(CFG.circuits, "cls", "user", 4))

@@ -8,6 +8,9 @@
 set -u
 OUT=${OUT:-runs/gpu_sweep}; mkdir -p "$OUT"
 STAGES=${STAGES:-camera sweep bench1024}
+for stage in $STAGES; do  # refuse a typo before any GPU time is spent
+  case $stage in camera|sweep|sweep_r9|bench1024) ;; *) echo "unknown stage $stage (camera sweep bench1024 sweep_r9)" >&2; exit 2 ;; esac
+done
 W=$(mktemp -d)
 export PYTHONUNBUFFERED=1
 T0=$(date +%s)
@@ -37,7 +40,6 @@ for stage in $STAGES; do
       timeout $(left) python3 benchmarks/bench_trials.py --backend mjx --batch 1024 --steps 200 --rig full \
         > "$W/trials_1024.json" 2> "$W/trials_1024.err"
       tail -1 "$W/trials_1024.json" ;;
-    *) echo "unknown stage $stage (camera sweep bench1024 sweep_r9)" >&2 ;;
   esac
   pack
 done

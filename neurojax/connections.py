@@ -251,13 +251,13 @@ class Convolution(Connection):
         c0, c1 = self.centre
         img = self.spikes(x).reshape(S0, S1)
         p = jnp.pad(img, ((c0, c0), (c1, c1)))
-        # binary spikes in fixed point: w & -s (all bits set where a spike is) replaces the multiply,
-        # 27% faster on the CPU
-        masked = self.fixed and x.dtype == jnp.bool_
-        src = -p if masked else p
         if self.uniform:
             acc = t.w[0] * _box_sum(p, np.shape(self.kernel), (S0, S1))
         else:
+            # binary spikes in fixed point: w & -s (all bits set where a spike is) replaces the multiply,
+            # 27% faster on the CPU
+            masked = self.fixed and x.dtype == jnp.bool_
+            src = -p if masked else p
             acc = jnp.zeros((S0, S1), img.dtype)
             for n, (i, j) in enumerate(self.taps()):
                 tap = src[i:i + S0, j:j + S1]

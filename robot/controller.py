@@ -147,6 +147,11 @@ def contact_from_ft(force_world, baseline_world, threshold: float):
     return xp.abs(force_world[..., 2] - baseline_world[2]) > threshold
 
 
+def success_half(rects, plug_half_xy, rim: float):
+    """f[4, 2] half-extents (m) of where the plug's centre puts its footprint on each socket's perimeter."""
+    return rects[:, 2:] / 2 + rim + plug_half_xy[None, :]
+
+
 def socket_under(rects, tip_xy, plug_half_xy, rim: float):
     """Index (SOCKETS order) of the socket whose perimeter (rim included) the plug footprint overlaps, else -1.
 
@@ -154,7 +159,7 @@ def socket_under(rects, tip_xy, plug_half_xy, rim: float):
     world x, y; rim: rim width (m). Returns int32[].
     """
     xp = _xp(rects, tip_xy)
-    half = rects[:, 2:] / 2 + rim + plug_half_xy[None, :]
+    half = success_half(rects, plug_half_xy, rim)
     inside = xp.all(xp.abs(tip_xy[None, :] - rects[:, :2]) <= half, axis=1)
     idx = xp.argmax(inside)
     return xp.where(inside.any(), idx, -1).astype(xp.int32)

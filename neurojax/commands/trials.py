@@ -152,8 +152,9 @@ def format_table(summary: dict) -> str:
 def success_zones(arm):
     """f64[4, 4, 2] corners (mm, world) of where the plug's centre counts as on each socket's perimeter."""
     import numpy as np
+    from robot.controller import success_half
     r = np.asarray(arm.socket_rects, np.float64)
-    half = r[:, 2:] / 2 + arm.spec.rim + np.asarray(arm.spec.plug_half_xy)
+    half = success_half(r, np.asarray(arm.spec.plug_half_xy), arm.spec.rim)
     signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
     return (r[:, None, :2] + signs[None] * half[:, None]) * 1e3
 

@@ -22,7 +22,9 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 
 
 def _parser() -> argparse.ArgumentParser:
+    import neurojax
     parser = argparse.ArgumentParser(prog="neurojax", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"neurojax {neurojax.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, help_) in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=help_)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import tomllib
+from importlib import resources
 import types
 import typing
 from pathlib import Path
@@ -153,9 +154,10 @@ def load(path: str | Path, cls: type[T], overrides: list[str] | tuple[str, ...] 
 
 
 def config_dir() -> Path:
-    """The `configs/` folder shipped with the project (repository checkout or installed copy)."""
-    here = Path(__file__).resolve().parent
-    for cand in (here.parent / "configs", here / "configs"):
-        if cand.is_dir():
+    """The shipped configs: package data `neurojax/configs` when installed, `configs/` in a checkout."""
+    package = Path(str(resources.files("neurojax")))
+    for cand in (package / "configs", package.parent / "configs"):
+        if (cand / "paper.toml").is_file():
             return cand
-    raise FileNotFoundError("cannot find the configs/ folder next to the neurojax package")
+    raise FileNotFoundError(f"cannot find the shipped configs in {package / 'configs'} or {package.parent / 'configs'}; "
+                            "reinstall neurojax")

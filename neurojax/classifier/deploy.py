@@ -23,6 +23,7 @@ import dataclasses
 import json
 import os
 from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 from typing import NamedTuple
 
@@ -37,7 +38,7 @@ from neurojax.neurons.spec import LIF, NeuronSpec
 
 LATENCY = 7  # connections from the source population to the output population
 LAYERS = ("conv1", "conv2", "dense1", "dense2")
-DEFAULT_PATH = Path(__file__).resolve().parent.parent / "data" / "classifier.npz"
+DEFAULT_PATH = Path(str(resources.files("neurojax") / "data" / "classifier.npz"))  # the shipped weights
 RELAY = dict(du=4095, dv=4095, vth=0)  # memoryless: spikes iff this step's input > 0
 
 

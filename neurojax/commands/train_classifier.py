@@ -16,7 +16,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n-train", type=int, default=None, help="training samples, 4 per scene")
     p.add_argument("--cache", type=Path, default=None, help="folder to memoise generated scenes in")
     p.add_argument("--out", type=Path, default=None,
-                   help="weights .npz to write (default the shipped neurojax/data/classifier.npz)")
+                   help="weights .npz to write (default: classifier.npz in the working directory; the shipped weights are never overwritten)")
 
 
 def main(args) -> int:
@@ -30,7 +30,8 @@ def main(args) -> int:
     if args.cache is not None:
         sets.append(f'train.cache_dir="{args.cache}"')
     cfg = cconfig.load_config(args.config, sets)
-    out = args.out or deploy.DEFAULT_PATH
+    out = output_path(args.out)
+    print(f"weights will be written to {out}", flush=True)
     t0 = time.time()
     x, y = train.make_train_data(cfg)
     t_data = time.time() - t0
@@ -46,6 +47,11 @@ def main(args) -> int:
     print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB)")
     print(json.dumps({"train_acc_last_epoch": hist[-1]["train_acc"]}))
     return 0
+
+
+def output_path(out: Path | None) -> Path:
+    """Where the weights go: `--out`, else classifier.npz in the working directory (never the package)."""
+    return (out or Path("classifier.npz")).resolve()
 
 
 def _meta(cfg, sets, n_train: int, t_data: float, hist: list) -> dict:

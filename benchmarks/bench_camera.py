@@ -16,7 +16,7 @@ import time
 import jax
 import jax.numpy as jnp
 
-from neurojax import dvs
+from robot import dvs
 from robot import camera as C
 from robot import socketboard as S
 

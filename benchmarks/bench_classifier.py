@@ -11,8 +11,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurojax.classifier import deploy
-from neurojax.network import build, run
+from neurojax.paper.classifier import deploy
+from neurojax.engine.network import build, run
 
 
 def main() -> None:

@@ -16,8 +16,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurojax.network import run
-from neurojax.pipeline import build_pipeline, load_config
+from neurojax.engine.network import run
+from neurojax.paper import build_pipeline, load_config
 
 
 def main() -> None:

@@ -1,4 +1,4 @@
-"""Host-side cost of turning a trial's step log into its record (`robot.trial.record`), per trial.
+"""Host-side cost of turning a trial's step log into its record (`neurojax.experiments.closed_loop.record`), per trial.
 
 Usage: python benchmarks/bench_records.py [--trials 16] [--time-limit 30] [--rate 0.01] [--threads 2]
 Builds the full-rig loop, fills a StepLog with random spikes (every population, `--rate` per
@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from neurojax.commands import trials as cmd  # noqa: E402
-from robot import trial  # noqa: E402
+from neurojax.experiments import trials as cmd  # noqa: E402
+from neurojax.experiments import closed_loop as trial  # noqa: E402
 
 
 def main() -> None:
@@ -28,9 +28,7 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=0.01)
     ap.add_argument("--threads", type=int, default=2)
     a = ap.parse_args()
-    p = argparse.ArgumentParser()
-    cmd.add_arguments(p)
-    loop, _ = cmd.build(p.parse_args(["--backend", "native", "--rig", "full", "--time-limit", str(a.time_limit)]))
+    loop, _ = cmd.build_loop(cmd.TrialsConfig(backend="native", rig="full", time_limit_s=a.time_limit))
     B, T = a.trials, loop.steps
     rng = np.random.default_rng(0)
     bits = rng.random((B, T, sum(loop.sizes))) < a.rate

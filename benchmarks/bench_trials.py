@@ -23,9 +23,9 @@ import jax
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from neurojax import dvs  # noqa: E402
-from neurojax.commands import trials as cmd  # noqa: E402
-from robot import trial  # noqa: E402
+from robot import dvs  # noqa: E402
+from neurojax.experiments import trials as cmd  # noqa: E402
+from neurojax.experiments import closed_loop as trial  # noqa: E402
 
 
 def main() -> None:
@@ -39,15 +39,14 @@ def main() -> None:
     ap.add_argument("--segment", type=int, default=trial.SEGMENT, help="mjx: control steps per device call")
     ap.add_argument("--set", action="extend", nargs="+", default=[])
     ap.add_argument("--unroll", choices=["auto", "on", "off"], default="auto",
-                    help="DVS sub-sample scan: platform default (neurojax.dvs.UNROLL), unrolled or rolled")
+                    help="DVS sub-sample scan: platform default (robot.dvs.UNROLL), unrolled or rolled")
     a = ap.parse_args()
     if a.unroll != "auto":
         dvs.UNROLL[jax.default_backend()] = a.unroll == "on"
     dt = 0.02
-    args = argparse.Namespace(backend=a.backend, rig=a.rig, set=a.set, robot_config=None, config=None,
-                              numerics=None, time_limit=a.steps * dt)
+    args = cmd.TrialsConfig(backend=a.backend, rig=a.rig, time_limit_s=a.steps * dt, overrides=cmd.Overrides.route(a.set))
     t = time.perf_counter()
-    loop, info = cmd.build(args)
+    loop, info = cmd.build_loop(args)
     build_s = time.perf_counter() - t
     seeds = list(range(a.batch))
     targets = [loop.pipe.classes[i % 4] for i in seeds]
@@ -79,7 +78,7 @@ def main() -> None:
                    steps_executed=executed, trial_steps=n, active_trial_steps=int(log.active.sum()),
                    trial_steps_per_s=round(n / run_s, 1), physics_steps_per_s=round(n * 10 / run_s, 1))
     if a.sweep:
-        from neurojax import sweep
+        from neurojax.sweeps import store as sweep
         energy = trial.make_energy_model(loop.pipe.net) if a.energy else None
         items = cmd.make_items(a.sweep, "random", 0, loop.pipe.classes)
         with tempfile.TemporaryDirectory() as d:

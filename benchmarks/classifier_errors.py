@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from neurojax.classifier import config, deploy, train  # noqa: E402
-from neurojax.classifier import data as cdata  # noqa: E402
+from neurojax.experiments.classifier import config, train
+from neurojax.paper.classifier import deploy  # noqa: E402
+from neurojax.experiments.classifier import data as cdata  # noqa: E402
 from robot.socketboard import SOCKETS  # noqa: E402
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from neurojax import sweep  # noqa: E402
+from neurojax.sweeps import store as sweep  # noqa: E402
 from robot import camera, socketboard  # noqa: E402
 
 

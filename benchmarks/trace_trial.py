@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import argparse
 
-from neurojax.commands import trials as cmd
-from neurojax.pipeline.drift import centroid
-from robot import trial
+from neurojax.experiments import trials as cmd
+from neurojax.experiments.drift import centroid
+from neurojax.experiments import closed_loop as trial
 
 
 def main() -> None:
@@ -21,9 +21,8 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=30.0)
     ap.add_argument("--set", action="extend", nargs="+", default=[])
     a = ap.parse_args()
-    args = argparse.Namespace(backend="native", rig=a.rig, set=a.set, robot_config=None, config=None,
-                              numerics=None, time_limit=a.time_limit)
-    loop, _ = cmd.build(args)
+    args = cmd.TrialsConfig(backend="native", rig=a.rig, time_limit_s=a.time_limit, overrides=cmd.Overrides.route(a.set))
+    loop, _ = cmd.build_loop(args)
     log = trial.run_native(loop, [a.seed], [a.target])
     rec = trial.record(loop, log, 0, a.target)
     n = rec["steps"]

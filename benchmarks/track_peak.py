@@ -13,9 +13,9 @@ import json
 import jax
 import numpy as np
 
-from neurojax.pipeline import build_pipeline, load_config
-from neurojax.pipeline.drift import drift, follow_error
-from neurojax.pipeline.home import load_rig, make_home_events, run_home
+from neurojax.paper import build_pipeline, load_config
+from neurojax.experiments.drift import drift, follow_error
+from neurojax.experiments.home_pose import load_rig, make_home_events, run_home
 
 
 def main() -> None:

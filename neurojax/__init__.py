@@ -24,11 +24,11 @@ def _check_robot_package() -> None:
 
 _check_robot_package()
 
-from neurojax.connections import (AllToAll, AllToOne, BlockSum, Conv2d, Convolution, Dense, OneToAll,
+from neurojax.engine.connections import (AllToAll, AllToOne, BlockSum, Conv2d, Convolution, Dense, OneToAll,
                                   OneToOne, Sparse)
-from neurojax.kernels import multipeak_kernel, selective_kernel
-from neurojax.network import Connect, Network, NetworkSpec, build, run
-from neurojax.neurons import LIF, LIFRefractory, LIFReset, NeuronSpec
+from neurojax.engine.kernels import multipeak_kernel, selective_kernel
+from neurojax.engine.network import Connect, Network, NetworkSpec, build, run
+from neurojax.engine.neurons import LIF, LIFRefractory, LIFReset, NeuronSpec
 
 __all__ = ["__version__", "AllToAll", "AllToOne", "BlockSum", "Conv2d", "Connect", "Convolution", "Dense", "LIF",
            "LIFRefractory", "LIFReset", "Network", "NetworkSpec", "NeuronSpec", "OneToAll", "OneToOne",

@@ -20,8 +20,8 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from neurojax import config as nconfig
-from neurojax.config import choices
+from neurojax.engine import config as nconfig
+from neurojax.engine.config import choices
 
 from . import controller as ctl
 from . import iiwa

@@ -24,9 +24,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurojax import config as nconfig
-from neurojax import dvs
-from neurojax.config import rng
+from neurojax.engine import config as nconfig
+from robot import dvs
+from neurojax.engine.config import rng
 from robot import socketboard
 from robot.socketboard import Board, SceneConfig
 

@@ -26,7 +26,7 @@ import numpy as np
 from jax.experimental import pallas as pl
 from jax.experimental.pallas import triton as pltriton
 
-from neurojax import dvs
+from robot import dvs
 from robot import camera, socketboard
 from robot.camera import Camera, Pose
 from robot.socketboard import Board, Layer

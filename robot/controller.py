@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurojax.config import rng
+from neurojax.engine.config import rng
 
 ACTOR_ORDER: tuple[str, ...] = ("-z", "-y", "+y", "+x", "-x")
 

@@ -34,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurojax.config import choices, rng
+from neurojax.engine.config import choices, rng
 
 SOCKETS: tuple[str, ...] = ("usb", "ethernet", "hdmi", "displayport")
 K_MAX = 6  # half-planes per primitive (hexagon); fewer are padded with never-active planes

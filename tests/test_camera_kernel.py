@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from neurojax import dvs
+from robot import dvs
 from robot import camera as C
 from robot import camera_kernel as K
 from robot import socketboard as S

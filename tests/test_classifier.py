@@ -9,10 +9,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from neurojax.classifier import config as cconfig
-from neurojax.classifier import data as cdata
-from neurojax.classifier import deploy, scnn, train
-from neurojax.network import NetworkSpec, build, run
+from neurojax.experiments.classifier import config as cconfig
+from neurojax.experiments.classifier import data as cdata
+from neurojax.paper.classifier import deploy, scnn
+from neurojax.experiments.classifier import train
+from neurojax.engine.network import NetworkSpec, build, run
 
 LAYERS = ("in", "c1", "p1", "c2", "p2", "fc1", "out")
 PROBES = tuple(f"cls_{k}.s" for k in LAYERS)
@@ -128,13 +129,13 @@ def test_deployed_fixed_tracks_float_model(tmp_path):
 
 def test_pipeline_embedding():
     """load_deployed adds to a larger network fed by a (40, 40) population; latency is 7 steps."""
-    from neurojax.neurons.spec import LIF
+    from neurojax.engine.neurons.spec import LIF
 
     w = _random_weights(1)
     d = deploy.load_deployed("gated", weights=w)
     pops = {"gated": LIF((40, 40), du=4095, dv=4095, vth=0), **d.populations}
-    from neurojax.connections import OneToOne
-    from neurojax.network import Connect
+    from neurojax.engine.connections import OneToOne
+    from neurojax.engine.network import Connect
     spec = NetworkSpec(pops, (Connect("ev", "gated", OneToOne(weight=1)),) + d.connections,
                        inputs={"ev": (1600,)}, probes=("gated.s", d.output + ".s"))
     net = build(spec)
@@ -151,7 +152,7 @@ def test_pipeline_embedding():
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     """A 160x120 camera (same scene and DVS) keeps the render cheap; 3 bins of 2 scenes."""
-    from neurojax.config import config_dir
+    from neurojax.engine.config import config_dir
 
     text = (config_dir() / "scene.toml").read_text()
     for a, b in (("width = 640", "width = 160"), ("height = 480", "height = 120"),
@@ -196,7 +197,7 @@ def test_config_rejects_unknown_key():
 
 def test_training_gate_matches_pipeline_gate():
     """The pipeline-like training box starts at the pipeline's gate radius: the shipped weights need it."""
-    from neurojax.pipeline import load_config
+    from neurojax.paper import load_config
     assert cconfig.load_config().data.dense_min == load_config().relational.gate_radius
 
 

@@ -5,7 +5,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurojax import dvs
+from robot import dvs
 from robot import camera as C
 from robot import socketboard as S
 

@@ -5,9 +5,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from neurojax import fixed
-from neurojax.neurons import loihi_lif
-from neurojax.neurons.loihi_lif import LIFParams, LIFState
+from neurojax.engine import fixed
+from neurojax.engine.neurons import loihi_lif
+from neurojax.engine.neurons.loihi_lif import LIFParams, LIFState
 
 I24 = st.integers(-(1 << 23) + 1, (1 << 23))
 K = st.integers(0, 4096)

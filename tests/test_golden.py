@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from neurojax import kernels, lava_traces
-from neurojax.connections import Convolution, Dense, Sparse
+from neurojax.engine import kernels, lava_traces
+from neurojax.engine.connections import Convolution, Dense, Sparse
 
 GOLDEN = sorted((Path(__file__).parent / "golden").glob("*.npz"))
 EXTRA = sorted((Path(__file__).parent / "golden_extra").glob("*.npz"))

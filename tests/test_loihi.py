@@ -5,12 +5,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from neurojax import connections as C
-from neurojax import network as N
+from neurojax.engine import connections as C
+from neurojax.engine import network as N
 from neurojax.loihi import activity, energy_per_trial, fanout, load_hardware, partition, report, slice_cost
 from neurojax.loihi.energy import Calibration, step_cost
 from neurojax.loihi.hardware import sources
-from neurojax.neurons import LIF
+from neurojax.engine.neurons import LIF
 
 HW = load_hardware("loihi2")
 UNIT = Calibration(1.0, 1.0, 0.0)

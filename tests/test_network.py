@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 import neurojax as nj
-from neurojax import kernels
-from neurojax.connections import (AllToAll, BlockSum, Conv2d, Convolution, Dense, OneToOne, Sparse)
-from neurojax.network import Connect, NetworkSpec, build, run
-from neurojax.neurons import LIF, LIFRefractory, LIFReset
+from neurojax.engine import kernels
+from neurojax.engine.connections import (AllToAll, BlockSum, Conv2d, Convolution, Dense, OneToOne, Sparse)
+from neurojax.engine.network import Connect, NetworkSpec, build, run
+from neurojax.engine.neurons import LIF, LIFRefractory, LIFReset
 
 
 def chain(k: int, numerics="fixed"):

@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 
 import neurojax
-from neurojax import config
-from neurojax.classifier import deploy
-from neurojax.commands import train_classifier
+from neurojax.engine import config
+from neurojax.paper.classifier import deploy
+from neurojax.cli import train_classifier
 
 ROOT = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())

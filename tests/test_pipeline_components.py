@@ -3,15 +3,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from neurojax.actor import DIRECTIONS, actor
-from neurojax.circuits import circuits
-from neurojax.components import Component, NeuronConfig, merge
-from neurojax.connections import AllToOne, OneToOne
-from neurojax.dnf import memory, selective
-from neurojax.network import Connect, NetworkSpec, build, run
-from neurojax.nsm import nsm
-from neurojax.pipeline import load_config
-from neurojax.relational import gating
+from neurojax.paper.actor import DIRECTIONS, actor
+from neurojax.paper.circuits import circuits
+from neurojax.paper.component import Component, NeuronConfig, merge
+from neurojax.engine.connections import AllToOne, OneToOne
+from neurojax.paper.dnf import memory, selective
+from neurojax.engine.network import Connect, NetworkSpec, build, run
+from neurojax.paper.nsm import nsm
+from neurojax.paper import load_config
+from neurojax.paper.relational import gating
 
 CFG = load_config()
 CORE = load_config(overrides=['memory.source="selective"'])  # the DNF core without the relational gate
@@ -170,7 +170,7 @@ def test_config_errors_name_the_key(override, message):
 
 
 def test_config_missing_section_is_named(tmp_path):
-    from neurojax.config import config_dir
+    from neurojax.engine.config import config_dir
     text = (config_dir() / "paper.toml").read_text()
     bad = tmp_path / "bad.toml"
     bad.write_text(text[:text.index("[nsm]")] + text[text.index("[actor]"):])

@@ -9,7 +9,7 @@ import pytest
 
 from robot import arm as A
 from robot import controller as ctl
-from robot import iiwa
+from robot import mjcf as iiwa
 
 
 @pytest.fixture(scope="module")

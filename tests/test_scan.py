@@ -1,4 +1,4 @@
-"""Parameter scans (neurojax/scan.py, neurojax scan): points, validation, structure groups, batching.
+"""Parameter scans (neurojax/sweeps/scan.py, neurojax scan): points, validation, structure groups, batching.
 
 The batching test is the contract: a point run inside a batch of points x seeds x targets gives
 exactly the spikes of the same point run alone (`pipeline.home.run_home`), and the row metrics read
@@ -12,10 +12,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from neurojax import scan, sweep
-from neurojax.pipeline import build_pipeline, home
-from neurojax.pipeline.timeline import timeline
-from robot import trial as rtrial
+from neurojax.sweeps import scan, store as sweep
+from neurojax.paper import build_pipeline
+from neurojax.experiments import home_pose as home
+from neurojax.paper.timeline import timeline
+from neurojax.experiments import closed_loop as rtrial
 
 STEPS = 40
 
@@ -143,11 +144,11 @@ def test_cli_home_scan_writes_table_plots_and_resumes(tmp_path, capsys):
 @pytest.mark.slow
 def test_robot_scan_tiny(tmp_path):
     """Robot mode plumbing: 2 points x 1 trial of 5 control steps on the CPU rig (no behaviour asserted)."""
-    from neurojax.commands import trials as cmd_trials
-    base = dict(backend="native", rig="cpu", robot_config=None, config=None, numerics=None, time_limit=0.1)
+    from neurojax.experiments.trials import Overrides, TrialsConfig, build_loop
     keys, pts = scan.make_points(["inhibitor.to_selective=-20,-30"])
     run_chunk = scan.robot_chunk_runner(
-        keys, lambda o: cmd_trials.build(argparse.Namespace(**base, set=o))[0], [0], ["usb"])
+        keys, lambda o: build_loop(TrialsConfig(backend="native", rig="cpu", time_limit_s=0.1,
+                                                overrides=Overrides.route(o)))[0], [0], ["usb"])
     table = sweep.run_sweep(run_chunk, pts, tmp_path, chunk_size=2, resume=False, key_fields=("point",),
                             progress=False)
     assert len(table) == 2

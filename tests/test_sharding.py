@@ -9,9 +9,10 @@ SCRIPT = textwrap.dedent("""
     import jax, jax.numpy as jnp, numpy as np
     assert len(jax.devices()) == 4, jax.devices()
     import neurojax as nj
-    from neurojax import sharding, scan
-    from neurojax.pipeline import home
-    from robot import trial as rtrial
+    from neurojax.engine import sharding
+    from neurojax.sweeps import scan
+    from neurojax.experiments import home_pose as home
+    from neurojax.experiments import closed_loop as rtrial
 
     # a DNF field vmapped over 5 parameter points (padded to 8 over 4 devices)
     k, pad = nj.selective_kernel(6, [3, 3], 0)

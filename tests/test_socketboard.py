@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from neurojax.config import ConfigError
+from neurojax.engine.config import ConfigError
 from robot import camera as C
 from robot import socketboard as S
 

@@ -8,7 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from neurojax import plots_sweep, stats, sweep
+from neurojax.experiments import record_plots as plots_sweep
+from neurojax.sweeps import store as sweep
+from neurojax.experiments import stats
 
 KEY = ("trial",)
 TARGETS = ("usb", "ethernet", "hdmi", "displayport")
@@ -217,7 +219,7 @@ def test_contact_scatter_with_real_socket_outlines(tmp_path):
 def test_success_zones_agree_with_the_success_rule(tmp_path):
     """The dashed zones of contacts.png bound exactly the tips `controller.socket_under` counts."""
     import types
-    from neurojax.commands.trials import success_zones
+    from neurojax.experiments.trials import success_zones
     from robot import controller
     rects = np.array([[-0.03, -0.02, 0.012, 0.0045], [0.03, -0.02, 0.016, 0.013],
                       [-0.03, 0.02, 0.014, 0.0045], [0.03, 0.02, 0.016, 0.0048]])

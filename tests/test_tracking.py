@@ -3,9 +3,9 @@ import jax
 import numpy as np
 import pytest
 
-from neurojax.pipeline import build_pipeline, load_config
-from neurojax.pipeline.drift import drift, follow_error
-from neurojax.pipeline.home import load_rig, make_home_events, run_home
+from neurojax.paper import build_pipeline, load_config
+from neurojax.experiments.drift import drift, follow_error
+from neurojax.experiments.home_pose import load_rig, make_home_events, run_home
 
 STEPS, START, V = 400, 80, (-0.08, -0.08)  # EB2 starts near step 72 on seed 0 (usb)
 

@@ -1,4 +1,4 @@
-"""Closed-loop trials (robot/trial.py, neurojax trials): plumbing, contact, resume, NaN trials.
+"""Closed-loop trials (neurojax/experiments/closed_loop.py, neurojax trials): plumbing, contact, resume, NaN trials.
 
 Behaviour (search -> servo -> contact on the target) is not asserted: the current pipeline rarely
 reaches contact within a test-sized time limit (docs/trials.md, measured sweep). What the behaviour
@@ -7,16 +7,15 @@ trial servoes to contact in a few simulated seconds.
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from neurojax import sweep
-from neurojax.commands import trials as cmd
-from robot import trial
+from neurojax.sweeps import store as sweep
+from neurojax.experiments import trials as cmd
+from neurojax.experiments import closed_loop as trial
 
 WEIGHTS = Path(__file__).resolve().parents[1] / "neurojax" / "data" / "classifier.npz"
 STAND_IN = Path("/tmp/cls_random.npz")
@@ -30,21 +29,21 @@ def _weights() -> list[str]:
     pytest.skip("no classifier weights (neurojax/data/classifier.npz) and no stand-in")
 
 
-def _args(time_limit: float, sets: list[str]) -> argparse.Namespace:
-    return argparse.Namespace(backend="native", rig="cpu", set=_weights() + sets, robot_config=None, config=None,
-                              numerics=None, time_limit=time_limit)
+def _args(time_limit: float, sets: list[str]) -> cmd.TrialsConfig:
+    return cmd.TrialsConfig(backend="native", rig="cpu", time_limit_s=time_limit,
+                            overrides=cmd.Overrides.route(_weights() + sets))
 
 
 @pytest.fixture(scope="module")
 def loop():
-    return cmd.build(_args(0.2, []))[0]   # 10 control steps
+    return cmd.build_loop(_args(0.2, []))[0]   # 10 control steps
 
 
 def test_actor_spikes_drive_the_arm_to_contact():
     """Plumbing: with every actor neuron forced on (EB2 intention always on, vth 1) the +-x, +-y
     commands cancel and -z remains, so inside the loop the arm descends until the FT contact ends it."""
     sets = ["nsm.precondition_to_eb2=0", "nsm.eb2_intention.u0=0", "actor.from_eb2=100", "actor.neuron.vth=1", "robot.controller.speed_z=0.05"]
-    lp, _ = cmd.build(_args(3.0, sets))
+    lp, _ = cmd.build_loop(_args(3.0, sets))
     log = trial.run_native(lp, [0, 1], ["usb", "hdmi"])
     for i, target in enumerate(["usb", "hdmi"]):
         n = int(log.active[i].sum())
@@ -107,5 +106,5 @@ def test_items_and_overrides():
     assert [it["seed"] for it in items] == [0, 1, 2, 3, 4]
     with pytest.raises(ValueError):
         cmd.make_items(2, "vga", 0, ("usb",))
-    assert cmd.split_overrides(["camera.width=160", "robot.controller.speed_z=0.1", "actor.z_radius=3"]) == (
-        ["actor.z_radius=3"], ["controller.speed_z=0.1"], ["camera.width=160"])
+    assert cmd.Overrides.route(["camera.width=160", "robot.controller.speed_z=0.1", "actor.z_radius=3"]) == (
+        cmd.Overrides(("actor.z_radius=3",), ("controller.speed_z=0.1",), ("camera.width=160",)))

@@ -1,9 +1,9 @@
-"""neurojax.tune: the evolution strategy on toy objectives, determinism, bounds, the tuned TOML."""
+"""neurojax.sweeps.tune: the evolution strategy on toy objectives, determinism, bounds, the tuned TOML."""
 import math
 
 import pytest
 
-from neurojax import tune as nt
+from neurojax.sweeps import tune as nt
 
 SPACE = [nt.Param("a", -60, -5, True), nt.Param("b", 1, 8, True), nt.Param("c", -255, -60, True)]
 OPT = {"a": -37, "b": 3, "c": -101}
@@ -84,7 +84,7 @@ def test_argument_errors():
 
 
 def test_write_tuned_config(tmp_path):
-    from neurojax.pipeline import load_config
+    from neurojax.paper import load_config
     radius = nt.config_values(nt.parse_space(["relational.gate_radius=0:12"]))["relational.gate_radius"]
     best = {"inhibitor.to_selective": -35, "classifier.readout.neuron.vth": 14,
             "relational.gate_radius": radius, "nsm.cod_to_selective": -90}

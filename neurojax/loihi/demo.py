@@ -1,7 +1,7 @@
 """Built-in networks for the Loihi model: a paper-like pipeline demo and a PilotNet-like replica.
 
 `demo_network` resembles the paper's pipeline (sections Data Capture to Orchestrating, appendix
-tables) so `neurojax loihi` works before `neurojax.pipeline` exists: 80x80 host events -> 80x80
+tables) so `neurojax loihi` works before `neurojax.paper` exists: 80x80 host events -> 80x80
 input field -> selective DNF (25x25 Gaussian kernel, no inhibition in the kernel) <-> one
 intermediary LIF Reset neuron; memory DNF (multipeak 25x25); 80x80 select field; 40x40 gated field
 by BlockSum of the quadrants; a Conv2d classifier 40x40 -> 5x5 conv -> pool -> 3x3 conv -> pool ->
@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from neurojax import connections as C
-from neurojax import kernels
-from neurojax.network import Connect, Network, NetworkSpec, build
-from neurojax.neurons import LIF, LIFRefractory, LIFReset
+from neurojax.engine import connections as C
+from neurojax.engine import kernels
+from neurojax.engine.network import Connect, Network, NetworkSpec, build
+from neurojax.engine.neurons import LIF, LIFRefractory, LIFReset
 
 
 def _rand(rng: np.random.Generator, shape, scale: int = 40) -> np.ndarray:

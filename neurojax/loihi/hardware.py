@@ -8,8 +8,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from neurojax import config
-from neurojax.config import choices, rng
+from neurojax.engine import config
+from neurojax.engine.config import choices, rng
 
 PRESETS = ("loihi2", "loihi1")
 ENCODINGS = ("sparse", "dense")

@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from neurojax import connections as C
+from neurojax.engine import connections as C
 from neurojax.loihi.hardware import Hardware, SynapseSpec
 
 LAYOUTS = ("standard", "shared")

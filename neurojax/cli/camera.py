@@ -1,0 +1,97 @@
+"""`neurojax camera`: render the socketboard at the home pose, sense a few vibrating DVS bins, count events per socket."""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", required=True, type=Path, help="folder for the PNGs and camera_summary.json")
+    parser.add_argument("--config", type=Path, default=None, help="scene TOML (default configs/scene.toml)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a config value, e.g. --set dvs.c_on=0.3 (repeatable)")
+    parser.add_argument("--seed", type=int, default=0, help="PRNG seed (tremor phase, mismatch, noise)")
+    parser.add_argument("--bins", type=int, default=5, help="number of 20 ms event bins")
+
+
+def _save_pngs(out: Path, board_img, full, small, boxes, names) -> None:
+    """Write board.png (with socket boxes), events_full.png and events_80.png strips."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(8, 6), dpi=100)
+    ax.imshow(board_img, cmap="gray", vmin=0.0, vmax=1.0)
+    for (x0, y0, x1, y1), name in zip(boxes, names):
+        ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec="tab:red", lw=0.8))
+        ax.text(x0, y0 - 4, name, color="tab:red", fontsize=8)
+    ax.set_title("home-pose view (linear intensity) and socket count regions")
+    ax.axis("off")
+    fig.savefig(out / "board.png", bbox_inches="tight")
+    plt.close(fig)
+    for name, frames, title in (("events_full.png", full, "events per pixel, 640x480"),
+                                ("events_80.png", small, "input spikes, 80x80")):
+        n = len(frames)
+        fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 2.8), dpi=120, squeeze=False)
+        for i, (a, f) in enumerate(zip(axes[0], frames)):
+            a.imshow(np.minimum(f, 4) if f.dtype != bool else f, cmap="gray_r", interpolation="nearest")
+            a.set_title(f"bin {i} ({int(f.sum())})", fontsize=8)
+            a.axis("off")
+        fig.suptitle(title, fontsize=9)
+        fig.savefig(out / name, bbox_inches="tight")
+        plt.close(fig)
+
+
+def main(args: argparse.Namespace) -> int:
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from robot import dvs
+    from robot import camera, socketboard
+
+    if args.bins < 1:
+        raise ValueError(f"--bins must be at least 1, got {args.bins}")
+    cfg = camera.load_rig(args.config, args.set)
+    board = socketboard.make_board(cfg.scene)
+    cam = camera.make_camera(cfg.camera)
+    params = dvs.make_params(cfg.dvs, cam.height, cam.width)
+    home = camera.home_pose(cfg)
+    key_tremor, key_init, key_bins = jax.random.split(jax.random.PRNGKey(args.seed), 3)
+    tremor = camera.make_tremor(cfg.tremor, key_tremor)
+    render = jax.jit(camera.render)
+    start = jax.tree.map(lambda a: a[0], camera.tremor_poses(home, tremor, jnp.zeros(1)))
+    state = dvs.init(key_init, params, render(board, cam, start))
+    frame_bin = jax.jit(camera.frame_bin)
+    bin_s, n_sub = cfg.dvs.bin_ms * 1e-3, cfg.dvs.n_sub
+    full, small = [], []
+    for b in range(args.bins):
+        poses = camera.tremor_poses(home, tremor, camera.bin_times(jnp.float32(b * bin_s), n_sub, bin_s))
+        state, counts, spikes = frame_bin(board, cam, params, state, jax.random.fold_in(key_bins, b), poses)
+        full.append(np.asarray(counts))
+        small.append(np.asarray(spikes))
+    boxes = camera.socket_boxes(cfg, cam, home)
+    total = np.sum(full, axis=0)
+    per_socket = {}
+    for name, (x0, y0, x1, y1) in zip(socketboard.SOCKETS, boxes):
+        r0, r1 = max(int(np.floor(y0)), 0), min(int(np.ceil(y1)), cam.height)
+        c0, c1 = max(int(np.floor(x0)), 0), min(int(np.ceil(x1)), cam.width)
+        per_socket[name] = int(total[r0:r1, c0:c1].sum())
+    ratio = per_socket["usb"] / max(per_socket["ethernet"], 1)
+    args.out.mkdir(parents=True, exist_ok=True)
+    _save_pngs(args.out, np.exp(np.asarray(render(board, cam, home))), full, small, boxes, socketboard.SOCKETS)
+    summary = {
+        "bins": args.bins, "seed": args.seed, "n_sub": n_sub, "bin_ms": cfg.dvs.bin_ms,
+        "events_total": int(total.sum()), "events_per_socket": per_socket, "usb_over_ethernet": ratio,
+        "spikes80_per_bin": [int(s.sum()) for s in small],
+        "socket_boxes_px": {n: [round(float(v), 1) for v in b] for n, b in zip(socketboard.SOCKETS, boxes)},
+        "config": str(args.config or "configs/scene.toml"), "overrides": list(args.set),
+    }
+    (args.out / "camera_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    for name, n in per_socket.items():
+        print(f"{name:12s} {n:9d} events in {args.bins} bins")
+    print(f"usb/ethernet event ratio: {ratio:.2f}")
+    print(f"wrote {args.out}/board.png, events_full.png, events_80.png, camera_summary.json")
+    return 0

@@ -1,0 +1,60 @@
+"""`neurojax loihi`: Loihi resource, partition, energy and latency estimate of the pipeline network.
+
+Uses `neurojax.paper.build_pipeline(cfg)` when that exists, else the built-in paper-like demo.
+`--from-run DIR` reads DIR/traces.npz: keys "spikes/<population or input>", bool [T, *shape].
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--config", help="pipeline config TOML (default configs/paper.toml)")
+    p.add_argument("--demo", action="store_true", help="report the built-in paper-like demo network instead")
+    p.add_argument("--hardware", default="loihi2", help="preset name (loihi2, loihi1) or TOML path")
+    p.add_argument("--set", action="append", default=[], help="hardware override, e.g. mapping.blocksum=\"dense\"")
+    p.add_argument("--from-run", metavar="DIR", help="folder with traces.npz of recorded spikes")
+    p.add_argument("--out", metavar="DIR", help="write DIR/summary.json and DIR/report.json")
+    p.add_argument("--kernel", type=int, default=25, help="demo DNF kernel size (25 or 3)")
+
+
+def load_spikes(run_dir: str | Path) -> dict[str, np.ndarray]:
+    """Recorded spikes of DIR/traces.npz: {"spikes/<name>": bool [T, *shape]} -> {name: array}."""
+    path = Path(run_dir) / "traces.npz"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist")
+    with np.load(path) as f:
+        return {k.split("/", 1)[1]: f[k] for k in f.files if k.startswith("spikes/")}
+
+
+def _network(args):
+    """The paper's pipeline (configs/paper.toml or --config), or the built-in demo with --demo."""
+    if args.demo:
+        from neurojax.loihi.demo import demo_network
+        return demo_network(kernel=args.kernel), f"built-in demo network (kernel {args.kernel})"
+    from neurojax.paper import build_pipeline, load_config
+    cfg = load_config(args.config)
+    return build_pipeline(cfg).net, f"the paper's pipeline ({args.config or 'configs/paper.toml'})"
+
+
+def main(args) -> int:
+    from neurojax.loihi import format_report, load_hardware, report, sources
+
+    hw = load_hardware(args.hardware, tuple(args.set))
+    net, what = _network(args)
+    spikes = load_spikes(args.from_run) if args.from_run else None
+    r = report(net, spikes, hw)
+    print(f"network: {what}")
+    print(format_report(r, sources(args.hardware)))
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        keys = ("neurons", "synapses", "cores", "chips", "power_w_total", "power_w_dynamic",
+                "latency_ms_per_step", "energy_mj_per_step_dynamic")
+        (out / "summary.json").write_text(json.dumps({k: r[k] for k in keys}, indent=2))
+        (out / "report.json").write_text(json.dumps(r, indent=2, default=float))
+        print(f"wrote {out / 'summary.json'}")
+    return 0

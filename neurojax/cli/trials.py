@@ -1,0 +1,69 @@
+"""`neurojax trials`: closed-loop robot trials (search, then visual servoing to contact), swept and summarised."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--n", type=int, default=8, help="number of trials")
+    p.add_argument("--target", default="random", help="usb, ethernet, hdmi, displayport or random (per trial)")
+    p.add_argument("--seed", type=int, default=0, help="trial k uses seed + k")
+    p.add_argument("--backend", choices=["auto", "mjx", "native"], default="auto",
+                   help="auto: mjx if a GPU is present, else native (C MuJoCo)")
+    p.add_argument("--numerics", choices=["fixed", "float"], default=None)
+    p.add_argument("--time-limit", type=float, default=60.0, metavar="SECONDS", help="per trial (simulated s)")
+    p.add_argument("--config", type=Path, default=None, help="pipeline TOML (default configs/paper.toml)")
+    p.add_argument("--robot-config", type=Path, default=None, help="robot TOML (default configs/robot.toml)")
+    p.add_argument("--rig", choices=["auto", "cpu", "full"], default="auto",
+                   help="camera/DVS rig: full = configs/scene.toml (640x480, 10 sub-samples), cpu = 160x120, "
+                        "5 sub-samples (docs/trials.md); auto: cpu on the native backend, full on mjx")
+    p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
+                   help="overrides: camera./dvs./tremor./scene. keys go to the rig, robot.KEY to the robot "
+                        "config, anything else to the pipeline config")
+    p.add_argument("--out", type=Path, default=Path("runs/trials"), help="output folder")
+    p.add_argument("--resume", action="store_true", help="continue the sweep recorded in --out")
+    p.add_argument("--chunk", type=int, default=8, help="trials per batch")
+    p.add_argument("--render", type=int, default=None, metavar="K", help="save trial K as a PNG strip")
+    p.add_argument("--no-energy", action="store_true", help="skip the Loihi 2 energy estimate (energy_mj = NaN)")
+
+
+def config_from_args(args):
+    """The typed trials config of the command line's flags."""
+    from neurojax.experiments.trials import Overrides, TrialsConfig
+    return TrialsConfig(backend=args.backend, rig=args.rig, numerics=args.numerics, time_limit_s=args.time_limit,
+                        pipeline_config=args.config, robot_config=args.robot_config,
+                        overrides=Overrides.route(args.set))
+
+
+def main(args) -> int:
+    from neurojax.experiments import closed_loop as trial
+    from neurojax.experiments.trials import (build_loop, chunk_runner, format_table, make_items, plots,
+                                             render_strip, summarize)
+    from neurojax.sweeps import store as sweep
+
+    cfg = config_from_args(args)
+    loop, info = build_loop(cfg)
+    items = make_items(args.n, args.target, args.seed, loop.pipe.classes)
+    energy = None if args.no_energy else trial.make_energy_model(loop.pipe.net)
+    meta = {"config": str(args.config), "robot_config": str(args.robot_config), "time_limit_s": args.time_limit,
+            "numerics": loop.pipe.net.spec.numerics, "energy": energy is not None, **info}
+    records = sweep.run_sweep(chunk_runner(loop, energy), items, args.out, chunk_size=args.chunk,
+                              resume=args.resume, key_fields=("trial",), meta=meta)
+    summary = summarize(records)
+    summary["energy_note"] = ("Loihi 2 model estimate (neurojax.loihi.energy_per_trial) over the trial's "
+                              "recorded spikes; trials over 400 steps are costed on every k-th step, scaled"
+                              if energy is not None else "not computed (--no-energy)")
+    summary["meta"] = meta
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(format_table(summary))
+    written = plots(records, loop, args.out)
+    if args.render is not None:
+        written.append(render_strip(cfg, items, args.render, args.out / f"trial_{args.render}.png"))
+    print("wrote " + ", ".join(str(p) for p in [args.out / "records.csv", args.out / "summary.json", *written]),
+          file=sys.stderr)
+    return 0
+
+

@@ -1,0 +1,246 @@
+"""Closed-loop trial runs: one typed config -> the Loop, trial items, the batched chunk runner, summary, figures."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+RIG_SECTIONS = ("camera", "dvs", "tremor", "scene")
+
+
+@dataclasses.dataclass(frozen=True)
+class Overrides:
+    """Dotted `key=value` overrides for each config a trial reads."""
+    pipeline: tuple[str, ...] = ()
+    robot: tuple[str, ...] = ()
+    rig: tuple[str, ...] = ()
+
+    @classmethod
+    def route(cls, sets) -> "Overrides":
+        """Sort `--set` values by their section: robot.* -> robot config, camera/dvs/tremor/scene -> rig, else pipeline."""
+        pipe, robot, rig = [], [], []
+        for s in sets:
+            section = s.split(".", 1)[0].strip()
+            if section == "robot":
+                robot.append(s.split(".", 1)[1])
+            elif section in RIG_SECTIONS:
+                rig.append(s)
+            else:
+                pipe.append(s)
+        return cls(tuple(pipe), tuple(robot), tuple(rig))
+
+    def __add__(self, other: "Overrides") -> "Overrides":
+        return Overrides(self.pipeline + other.pipeline, self.robot + other.robot, self.rig + other.rig)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrialsConfig:
+    """Everything that decides how closed-loop trials are built (not which trials run)."""
+    backend: str = "auto"              # auto: mjx if a GPU is present, else native
+    rig: str = "auto"                  # auto: cpu on the native backend, full on mjx
+    numerics: str | None = None        # None: the pipeline config's run.numerics
+    time_limit_s: float = 60.0
+    pipeline_config: Path | None = None
+    robot_config: Path | None = None
+    overrides: Overrides = Overrides()
+
+
+def pick_backend(name: str) -> str:
+    import jax
+    if name != "auto":
+        return name
+    return "mjx" if any(d.platform == "gpu" for d in jax.devices()) else "native"
+
+
+def build_loop(cfg: TrialsConfig):
+    """Host side: the configs, the arm, the pipeline and the Loop of a trials run, plus what was chosen."""
+    from neurojax.experiments import closed_loop as trial
+    from neurojax.experiments.home_pose import load_rig
+    from neurojax.paper import build_pipeline, load_config
+    from robot import arm as rarm
+
+    backend = pick_backend(cfg.backend)
+    rig_name = cfg.rig if cfg.rig != "auto" else ("cpu" if backend == "native" else "full")
+    rig = load_rig("scene.toml", (list(trial.CPU_RIG) if rig_name == "cpu" else []) + list(cfg.overrides.rig))
+    rcfg = rarm.load_config(cfg.robot_config, [f"backend={json.dumps(backend)}", *cfg.overrides.robot])
+    arm = rarm.make_arm(rcfg)
+    pcfg = load_config(cfg.pipeline_config, list(cfg.overrides.pipeline))
+    if not any(s.split("=", 1)[0].strip() == "actor.z_centre" for s in cfg.overrides.pipeline):
+        r, c = trial.servo_point(arm, rig)
+        pcfg = dataclasses.replace(pcfg, actor=dataclasses.replace(pcfg.actor, z_centre=(round(r, 2), round(c, 2))))
+    if cfg.numerics:
+        pcfg = dataclasses.replace(pcfg, run=dataclasses.replace(pcfg.run, numerics=cfg.numerics))
+    loop = trial.make_loop(arm, build_pipeline(pcfg), rig, cfg.time_limit_s)
+    return loop, {"backend": backend, "rig": rig_name, "pipeline_set": list(cfg.overrides.pipeline),
+                  "robot_set": list(cfg.overrides.robot), "rig_set": list(cfg.overrides.rig),
+                  "z_centre": list(pcfg.actor.z_centre)}
+
+
+def make_items(n: int, target: str, seed: int, classes) -> list[dict]:
+    """Trial k: seed + k, the given target or one drawn (from `seed`) per trial."""
+    import numpy as np
+    if n < 1:
+        raise ValueError(f"--n must be >= 1, got {n}")
+    if target != "random" and target not in classes:
+        raise ValueError(f"--target {target!r}; allowed: random, {', '.join(classes)}")
+    rng = np.random.default_rng(seed)
+    return [{"trial": k, "seed": seed + k, "target": target if target != "random" else str(rng.choice(classes))}
+            for k in range(n)]
+
+
+def chunk_runner(loop, energy=None, perturb=None):
+    """run_chunk for `sweeps.store.run_sweep`: a list of items -> one record per item (one batch)."""
+    from neurojax.experiments import closed_loop as trial
+
+    def run_chunk(items):
+        seeds, targets = [it["seed"] for it in items], [it["target"] for it in items]
+        kw = {"perturb": perturb} if perturb is not None else {}
+        if loop.arm.spec.backend == "mjx":
+            t0 = time.perf_counter()
+            kw["progress"] = lambda t, total, ended: print(
+                f"  step {t}/{total}: {ended}/{len(items)} trials ended, {time.perf_counter() - t0:.1f} s",
+                flush=True)
+        log = trial.run_batch(loop, seeds, targets, **kw)
+        with ThreadPoolExecutor(max(1, min(len(targets), os.cpu_count() or 1))) as pool:  # numpy frees the GIL
+            return list(pool.map(lambda it: trial.record(loop, log, *it, energy), enumerate(targets)))
+    return run_chunk
+
+
+SUMMARY_KEYS = ("servo_success_rate", "classification_accuracy", "mean_offset_mm", "mean_time_to_contact_s")
+
+
+def summarize(records: list[dict]) -> dict:
+    """The headline numbers with 95 % intervals, beside the paper's simulated column."""
+    from neurojax.experiments import stats
+    from neurojax.experiments.closed_loop import PAPER
+    s = stats.summarize(records, {"servo_success_rate": ("rate", "success"),
+                                  "mean_offset_mm": stats.Metric("offset_mm", "mean", where="contact"),
+                                  "mean_time_to_contact_s": stats.Metric("time_to_contact_s", "mean", where="contact"),
+                                  "contact_rate": ("rate", "contact"),
+                                  "bad_rate": ("rate", "bad"),
+                                  "energy_mj": ("mean", "energy_mj")})
+    k = sum(int(r["n_correct"]) for r in records)
+    n = sum(int(r["n_classifications"]) for r in records)
+    lo, hi = stats.wilson_ci(k, n)
+    s["classification_accuracy"] = {"value": k / n if n else float("nan"), "ci95": [lo, hi], "n": n}
+    return {"n_trials": len(records), **{key: s[key] for key in SUMMARY_KEYS},
+            **{key: s[key] for key in ("contact_rate", "bad_rate", "energy_mj")},
+            "paper_simulated": PAPER}
+
+
+def format_table(summary: dict) -> str:
+    paper = summary["paper_simulated"]
+    rows = [f"{'metric':<26} {'neurojax (95% CI)':<30} {'n':>5}  paper (sim.)"]
+    fmt = {"servo_success_rate": "{:.0%}", "classification_accuracy": "{:.0%}", "mean_offset_mm": "{:.1f} mm",
+           "mean_time_to_contact_s": "{:.1f} s", "contact_rate": "{:.0%}", "bad_rate": "{:.0%}",
+           "energy_mj": "{:.0f} mJ"}
+    ptxt = {"servo_success_rate": "68% (250 trials)", "classification_accuracy": "90%",
+            "mean_offset_mm": "5 mm", "mean_time_to_contact_s": "~1 min"}
+    for key in SUMMARY_KEYS + ("contact_rate", "bad_rate", "energy_mj"):
+        e = summary[key]
+        f = fmt[key]
+        val = f.format(e["value"]) if e["value"] == e["value"] else "-"
+        lo, hi = e["ci95"]
+        ci = f"[{f.format(lo)}, {f.format(hi)}]" if lo == lo and hi == hi else ""
+        rows.append(f"{key:<26} {val + ' ' + ci:<30} {e['n']:>5}  {ptxt.get(key, '')}")
+    return f"n_trials = {summary['n_trials']}\n" + "\n".join(rows)
+
+
+def success_zones(arm):
+    """f64[4, 4, 2] corners (mm, world) of where the plug's centre counts as on each socket's perimeter."""
+    import numpy as np
+    from robot.controller import success_half
+    r = np.asarray(arm.socket_rects, np.float64)
+    half = success_half(r, np.asarray(arm.spec.plug_half_xy), arm.spec.rim)
+    signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
+    return (r[:, None, :2] + signs[None] * half[:, None]) * 1e3
+
+
+def plots(records: list[dict], loop, out: Path) -> list[Path]:
+    from neurojax.experiments import record_plots as plots_sweep
+    from robot import socketboard
+    outlines = socketboard.socket_outlines(loop.rig.scene) * 1e3
+    return [plots_sweep.contact_scatter(records, outlines, out / "contacts.png", labels=socketboard.SOCKETS,
+                                        zones=success_zones(loop.arm)),
+            plots_sweep.success_by_target(records, out / "success_by_target.png"),
+            plots_sweep.histograms(records, ["offset_mm", "time_to_contact_s"], out / "histograms.png")]
+
+
+def render_strip(cfg: TrialsConfig, items: list[dict], k: int, path: Path, frames: int = 8) -> Path:
+    """Re-run trial k (native physics: same model and random draws as either backend) and save a strip.
+
+    Rows: robot (matplotlib side view y-z and top view x-y of the plug tip path over the board: MuJoCo
+    offscreen rendering needs EGL/OSMesa, absent here), camera view (rendered at the arm's camera
+    pose), input events and selective DNF spikes (each summed over the last 5 steps).
+    """
+    import jax.numpy as jnp
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from robot import arm as rarm
+    from robot import camera, socketboard
+    from neurojax.experiments import closed_loop as trial
+
+    if not 0 <= k < len(items):
+        raise ValueError(f"--render {k}: trial index must be in 0..{len(items) - 1}")
+    loop, _ = build_loop(dataclasses.replace(cfg, backend="native"))
+    item = items[k]
+    qs: dict[int, np.ndarray] = {}
+
+    def capture(i, t, state):
+        qs[t] = np.asarray(state.qpos, float).copy()
+        return state
+
+    log = trial.run_native(loop, [item["seed"]], [item["target"]], perturb=capture)
+    n = int(log.active[0].sum())
+    spikes = trial.unpack(loop, log.packed[0, :n])
+    steps = sorted({int(round(x)) for x in np.linspace(4, n - 1, min(frames, n))})
+    tip = log.tip[0, :n] * 1e3
+    fig = Figure(figsize=(2.2 * len(steps), 9.0), dpi=90)
+    axes = fig.subplots(4, len(steps), squeeze=False)
+    outl = socketboard.socket_outlines(loop.rig.scene) * 1e3
+    bw, bh = loop.rig.scene.board.width_mm, loop.rig.scene.board.height_mm
+    for j, t in enumerate(steps):
+        ax = axes[0, j]
+        ax.plot([-bh / 2, bh / 2], [0, 0], color="0.4", lw=3)            # board edge-on (y-z side view)
+        ax.plot(tip[:t + 1, 1], tip[:t + 1, 2], color="tab:blue", lw=1)
+        ax.plot(tip[t, 1], tip[t, 2], "v", color="tab:red")
+        ax.set_xlim(-bh / 2 - 10, bh / 2 + 10)
+        ax.set_ylim(-5, 75)
+        ax.set_title(f"t = {(t + 1) * loop.arm.spec.control_dt:.2f} s", fontsize=8)
+        ax.set_xlabel("y (mm)", fontsize=7)
+        ax = axes[1, j]
+        for poly in outl:
+            ax.fill(poly[:, 0], poly[:, 1], fill=False, color="0.4", lw=0.8)
+        ax.add_patch(__import__("matplotlib.patches", fromlist=["Rectangle"]).Rectangle(
+            (-bw / 2, -bh / 2), bw, bh, fill=False, color="0.6"))
+        ax.plot(tip[:t + 1, 0], tip[:t + 1, 1], color="tab:blue", lw=1)
+        ax.plot(tip[t, 0], tip[t, 1], "+", color="tab:red")
+        ax.set_aspect("equal")
+        ax.set_xlim(-bw / 2 - 5, bw / 2 + 5)
+        ax.set_ylim(-bh / 2 - 5, bh / 2 + 5)
+        q = qs.get(t, qs[max(qs)])
+        kin = rarm.forward_kinematics(loop.arm, q)
+        pose = camera.Pose(jnp.asarray(kin.cam_pos, jnp.float32),
+                           jnp.asarray(kin.cam_mat * np.array([1.0, -1.0, -1.0]), jnp.float32))
+        axes[2, j].imshow(np.asarray(camera.render(loop.board, loop.cam, pose)), cmap="gray")
+        lo = max(0, t - 4)
+        axes[3, j].imshow(spikes["input"][lo:t + 1].sum(0) + 0, cmap="magma")
+        sel = spikes["selective"][lo:t + 1].sum(0)
+        axes[3, j].contour(sel, levels=[0.5], colors="cyan", linewidths=0.8)
+    for ax in axes[2:].ravel():
+        ax.set_xticks([])
+        ax.set_yticks([])
+    for r, name in enumerate(["robot: side (z vs y, mm)", "robot: top (tip path)", "camera view",
+                              "events (+ selective DNF, cyan)"]):
+        axes[r, 0].set_ylabel(name, fontsize=7)
+    rec = trial.record(loop, log, 0, item["target"])
+    fig.suptitle(f"trial {k}: target {item['target']}, seed {item['seed']}, success {rec['success']}, "
+                 f"visited {rec['visited']}, contact {rec['contact_socket'] or '-'}", fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path

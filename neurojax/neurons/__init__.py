@@ -1,4 +1,0 @@
-"""Loihi neuron models with Lava's parameter names, in two numerics (fixed and float)."""
-from neurojax.neurons.spec import LIF, LIFRefractory, LIFReset, NeuronSpec
-
-__all__ = ["LIF", "LIFReset", "LIFRefractory", "NeuronSpec"]

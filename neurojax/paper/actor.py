@@ -1,0 +1,70 @@
+"""Visual-servoing actor: five LIF Reset neurons [-z, -y, +y, +x, -x] reading the selective DNF.
+
+The weights are the paper's two directional fields (Figure 4): in the x field the left half of the
+image drives -x and the right half +x; in the y field the top drives +y and the bottom -y; a small
+disc around the point under the peg drives -z (and neither x nor y). The EB2 intention adds a
+constant drive so the neurons only reach threshold once the right socket is found.
+
+With the camera beside the peg, a socket right under the peg drifts down the image as the arm
+descends (parallax), so the -z region extends from the disc straight down to the image's lower
+edge (`z_stripe`): a vertical descent, once aligned, is not "corrected" away. An optional latch
+neuron (`latch_weight` > 0) holds the descent on once -z has fired, through the last millimetres
+where the socket has left the view.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from neurojax.paper.component import Component, NeuronConfig
+from neurojax.engine.config import rng
+from neurojax.engine.connections import Dense, OneToAll, OneToOne, Sparse
+from neurojax.engine.network import Connect
+
+DIRECTIONS = ("-z", "-y", "+y", "+x", "-x")
+
+
+@dataclasses.dataclass(frozen=True)
+class ActorConfig:
+    neuron: NeuronConfig
+    from_selective: int = dataclasses.field(default=2, metadata=rng(-256, 255))
+    from_eb2: int = dataclasses.field(default=37, metadata=rng(-256, 255))
+    z_centre: tuple[float, float] = (40.0, 40.0)  # (row, col) of the field point under the peg
+    z_radius: float = dataclasses.field(default=4.0, metadata=rng(0, 80))
+    stride: int = dataclasses.field(default=1, metadata=rng(1, 16))  # weight every stride-th pixel
+    z_stripe: float = dataclasses.field(default=0.0, metadata=rng(0, 80))  # half-width of the -z stripe below the disc; 0: none
+    latch_weight: int = dataclasses.field(default=0, metadata=rng(0, 255))  # 0: no descent latch
+    latch_neuron: NeuronConfig = dataclasses.field(
+        default_factory=lambda: NeuronConfig(model="lif", du=2048, dv=2048, vth=4))
+    latch_self: int = dataclasses.field(default=8, metadata=rng(0, 255))
+
+
+def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:
+    """int[5, H*W] weights from the selective DNF to the actor, in DIRECTIONS order."""
+    H, W = shape
+    r, c = np.mgrid[0:H, 0:W] + 0.5
+    r0, c0 = cfg.z_centre
+    z = np.hypot(r - r0, c - c0) <= cfg.z_radius
+    if cfg.z_stripe:
+        z |= (r >= r0) & (np.abs(c - c0) <= cfg.z_stripe)
+    on = (np.mgrid[0:H, 0:W] % cfg.stride == 0).all(axis=0) & ~z
+    regions = [z, on & (r > r0), on & (r <= r0), on & (c > c0), on & (c <= c0)]
+    return np.stack([cfg.from_selective * m.reshape(-1) for m in regions]).astype(np.int32)
+
+
+def actor(cfg: ActorConfig, shape) -> Component:
+    pops = {"actor": cfg.neuron.spec(len(DIRECTIONS))}
+    conns = [Connect("selective", "actor", Sparse(weights=direction_fields(cfg, shape))),
+             Connect("eb2_intention", "actor", OneToAll(weight=cfg.from_eb2))]
+    if cfg.latch_weight:
+        down = np.zeros((1, len(DIRECTIONS)), np.int32)
+        down[0, 0] = 1
+        hold = np.zeros((len(DIRECTIONS), 1), np.int32)
+        hold[0, 0] = cfg.latch_weight
+        pops["descend"] = cfg.latch_neuron.spec(1)
+        conns += [Connect("actor", "descend", Dense(weights=down)),
+                  Connect("descend", "descend", OneToOne(weight=cfg.latch_self), "descend.hold"),
+                  Connect("descend", "actor", Dense(weights=hold)),
+                  Connect("eb2_cos", "descend", OneToOne(weight=-255))]
+    return Component(pops, tuple(conns))

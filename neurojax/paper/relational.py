@@ -1,0 +1,51 @@
+"""Relational-network gating: select-neuron field (input AND selective peak) summed over quadrants."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from neurojax.paper.component import Component, NeuronConfig
+from neurojax.engine.config import rng
+from neurojax.engine.connections import BlockSum, Convolution, OneToOne
+from neurojax.engine.network import Connect
+
+
+@dataclasses.dataclass(frozen=True)
+class RelationalConfig:
+    select_neuron: NeuronConfig
+    gated_neuron: NeuronConfig
+    from_input: int = dataclasses.field(default=2, metadata=rng(-256, 255))
+    from_selective: int = dataclasses.field(default=2, metadata=rng(-256, 255))
+    to_gated: int = dataclasses.field(default=2, metadata=rng(-256, 255))
+    blocks: tuple[int, int] = (2, 2)  # quadrants: the 80x80 field onto a 40x40 gated field
+    gate_radius: int = dataclasses.field(default=0, metadata=rng(0, 40))  # 0: the paper's one-to-one
+    gate_neuron: NeuronConfig = dataclasses.field(
+        default_factory=lambda: NeuronConfig(model="reset", du=4095, dv=4095, vth=0))
+
+
+def gating(cfg: RelationalConfig, source: str, shape) -> Component:
+    """Select field (LIF Reset coincidence of `source` and selective spikes) -> gated field.
+
+    The paper's four quadrant matrices M_ij are identity maps scaled by `to_gated` (its weight table
+    gives one value): each gated pixel sums the same pixel of the four quadrants. With
+    `gate_radius` r > 0 the selective DNF opens the gate through relay fields that fire within a
+    (2r+1)^2 box around each peak spike, so a peak smaller than its socket still passes the whole
+    socket (the paper: "the activation peak should be marginally larger than the socket"). The box
+    is a row OR (`gate_row`) then a column OR (`gate`): 2(2r+1) synapses per neuron, not (2r+1)^2.
+    """
+    by, bx = cfg.blocks
+    gated_shape = (shape[0] // by, shape[1] // bx)
+    pops = {"select": cfg.select_neuron.spec(shape), "gated": cfg.gated_neuron.spec(gated_shape)}
+    conns = [Connect(source, "select", OneToOne(weight=cfg.from_input)),
+             Connect("select", "gated", BlockSum(weights=np.full((by, bx), cfg.to_gated)))]
+    if cfg.gate_radius:
+        n = 2 * cfg.gate_radius + 1
+        pops["gate_row"] = cfg.gate_neuron.spec(shape)
+        pops["gate"] = cfg.gate_neuron.spec(shape)
+        conns += [Connect("selective", "gate_row", Convolution(kernel=np.ones((1, n))), "gate.dilate_x"),
+                  Connect("gate_row", "gate", Convolution(kernel=np.ones((n, 1))), "gate.dilate_y"),
+                  Connect("gate", "select", OneToOne(weight=cfg.from_selective))]
+    else:
+        conns.append(Connect("selective", "select", OneToOne(weight=cfg.from_selective)))
+    return Component(pops, tuple(conns))

@@ -1,0 +1,73 @@
+"""Read the pipeline's event timeline off recorded spikes (host side, numpy)."""
+from __future__ import annotations
+
+import numpy as np
+
+from neurojax.paper.actor import DIRECTIONS
+
+NSM_NODES = ("eb1_intention", "eb1_cos", "eb1_cod", "precondition", "eb2_intention", "eb2_cos")
+
+
+def first(steps: np.ndarray) -> int | None:
+    idx = np.flatnonzero(steps)
+    return int(idx[0]) + 1 if idx.size else None
+
+
+def socket_counts(selective: np.ndarray, labels: np.ndarray, n: int) -> np.ndarray:
+    """int[T, n]: spiking selective-DNF neurons per step in each socket's region."""
+    T = selective.shape[0]
+    onehot = np.eye(n, dtype=np.float32)[labels.reshape(-1)]  # f32 matmul runs in BLAS; counts < 2**24 stay exact
+    return (selective.reshape(T, -1).astype(np.float32) @ onehot).astype(np.int32)
+
+
+def timeline(spikes: dict[str, np.ndarray], classes: tuple[str, ...], labels: np.ndarray | None,
+             classifier_out: str, peak_min: int = 10, settle: int = 3,
+             counts: np.ndarray | None = None) -> dict:
+    """Event steps (Lava steps, 1-based) of a run from its spike probes (name -> bool[T, ...]).
+
+    labels: int[H, W] socket index of each selective-DNF pixel; or give `counts` int[T, n_sockets]
+    (`socket_counts`) instead of spikes["selective"]. A peak "settles" on a socket when at least
+    `peak_min` selective neurons spike for `settle` consecutive steps with most of them in that
+    socket's region; `visited` lists the sockets in the order peaks settled.
+    """
+    if counts is None:
+        counts = socket_counts(spikes["selective"], labels, len(classes))
+    T = counts.shape[0]
+    count = counts.sum(axis=1)
+    where = np.where(count >= peak_min, np.argmax(counts, axis=1), -1)
+    visited, settled, run_q, run_n = [], [], -1, 0
+    for t in range(T):
+        run_n = run_n + 1 if where[t] == run_q else 1
+        run_q = where[t]
+        if run_q >= 0 and run_n == settle and (not visited or visited[-1] != classes[run_q]):
+            visited.append(classes[run_q])
+            settled.append(t - settle + 2)
+    cls = spikes[classifier_out].reshape(T, -1)
+    classifications = [{"step": int(t) + 1, "class": classes[int(np.argmax(cls[t]))]}
+                       for t in np.flatnonzero(cls.any(axis=1))]
+    node = {k: spikes[k].reshape(T) for k in NSM_NODES}
+    cos = first(node["eb1_cos"])
+    release = None
+    if cos is not None:
+        quiet = np.flatnonzero(~node["precondition"][cos - 1:])
+        release = int(quiet[0]) + cos if quiet.size else None
+    onset = first(node["eb2_intention"] & (np.arange(T) + 1 >= (cos or T + 1)))
+    actor = spikes["actor"].reshape(T, -1)
+    window = actor[onset - 1:onset + 9] if onset else actor[:0]
+    return {
+        "first_spike": {**{k: first(v.reshape(T, -1).any(axis=1)) for k, v in spikes.items()},
+                        "selective": first(count > 0)},
+        "first_dnf_spike_step": first(count > 0),
+        "peak_formed_step": settled[0] if settled else None,
+        "peak_location": visited[0] if visited else None,
+        "visited": visited,
+        "visit_steps": settled,
+        "final_selection": classes[where[-1]] if where[-1] >= 0 else (visited[-1] if visited else None),
+        "classifications": classifications,
+        "first_classification": classifications[0] if classifications else None,
+        "cod_steps": [int(t) + 1 for t in np.flatnonzero(node["eb1_cod"])],
+        "cos_step": cos,
+        "precondition_release_step": release,
+        "eb2_onset_step": onset,
+        "actor_output": [int(v) for v in window.any(axis=0)] if onset else [0] * len(DIRECTIONS),
+    }

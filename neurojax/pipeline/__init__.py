@@ -1,5 +1,0 @@
-"""The paper's pipeline: DVS input -> DNFs -> relational gate -> classifier -> circuits -> NSM -> actor."""
-from neurojax.pipeline.build import Pipeline, build_pipeline, load_config
-from neurojax.pipeline.config import PipelineConfig
-
-__all__ = ["Pipeline", "PipelineConfig", "build_pipeline", "load_config"]

@@ -1,0 +1,1 @@
+"""Sweeps: the resumable record store, parameter scans, tuning and their plots."""

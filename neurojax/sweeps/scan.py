@@ -1,0 +1,533 @@
+"""Parameter scans: grid or random points over config keys, each run on many trials, batched.
+
+A scan point is a set of config overrides (`{"inhibitor.to_selective": -30, ...}`). Every point
+is validated and built on the host (`load_config` + `build_pipeline`: a bad key or an out-of-range
+value raises a ValueError naming the key before anything is traced). Points whose networks have
+the same static structure (`structure_key`: the same jaxpr of one network step, so the same
+compiled program) form a group; a chunk of a group's points has its params stacked
+(`jax.tree.map(stack)`) and runs as one compiled call, vmapped over points x seeds x targets:
+
+    jax.vmap(jax.vmap(jax.vmap(trial, (None, None, None, 0)), (None, None, 0, None)), (0, 0, None, None))
+    #                 targets: user one-hot              seeds: events        points: params, state
+
+Home mode (`scan_home`): pipeline runs at the home pose; the events of each trial seed are computed
+once and shared by every point and target. Only per-step summaries leave the device (selective
+spikes per socket quadrant, read-out, NSM nodes, actor, spike counts per population; packed spikes
+at sampled steps for the Loihi energy estimate), and `home_metrics` turns them into the row's
+metrics. Robot mode (`robot_chunk_runner`): closed-loop trials through `neurojax.experiments.closed_loop.run_batch`, one
+point at a time (its runner binds the params into the compiled step). docs/scan.md.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import time
+import tomllib
+from functools import partial
+from pathlib import Path
+from typing import Any, Callable, NamedTuple, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from neurojax.engine import sharding
+from neurojax.paper.timeline import NSM_NODES
+
+# run.* keys fixed by the scan's own arguments (trials, steps, rig): not scannable
+FIXED_RUN_KEYS = {"run.target": "--targets", "run.seed": "--seed/--trials", "run.steps": "--steps",
+                  "run.scene": "--rig/--set"}
+RIG_SECTIONS = ("camera.", "dvs.", "tremor.", "scene.")
+HOME_METRICS = ("final_selection_rate", "cos_rate", "mean_eb2_onset_step", "classification_accuracy",
+                "spikes_per_step", "energy_mj")
+ROBOT_METRICS = ("servo_success_rate", "classification_accuracy", "mean_offset_mm", "mean_time_to_contact_s")
+
+
+# ------------------------------------------------------------------------------------ points
+def _parse_value(raw: str) -> Any:
+    """A value as TOML reads it (ints stay ints, 1.5 is a float, "usb" a string); bare words stay strings."""
+    try:
+        return tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        return raw.strip()
+
+
+def _split_top(text: str) -> list[str]:
+    """Split on commas outside brackets: "1,[2,3],4" -> ["1", "[2,3]", "4"]."""
+    parts, depth, cur = [], 0, ""
+    for ch in text:
+        depth += ch in "[{"
+        depth -= ch in "]}"
+        if ch == "," and depth == 0:
+            parts.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    return parts + [cur]
+
+
+def _key_value(text: str, flag: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise ValueError(f"{flag} {text!r} must look like section.key=...")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    if not key or not raw.strip():
+        raise ValueError(f"{flag} {text!r} must look like section.key=...")
+    return key, raw
+
+
+def parse_grid(text: str) -> tuple[str, list[Any]]:
+    """"key=v1,v2,..." -> (key, [values]) (values parsed as TOML; lists in brackets)."""
+    key, raw = _key_value(text, "--grid")
+    values = [_parse_value(v) for v in _split_top(raw) if v.strip()]
+    if not values:
+        raise ValueError(f"--grid {text!r}: no values")
+    return key, values
+
+
+def parse_random(text: str) -> tuple[str, Any, Any]:
+    """"key=lo:hi" -> (key, lo, hi); both integers: integer points, else floats."""
+    key, raw = _key_value(text, "--random")
+    if raw.count(":") != 1:
+        raise ValueError(f"--random {text!r} must look like key=lo:hi")
+    lo, hi = (_parse_value(v) for v in raw.split(":"))
+    for v in (lo, hi):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"--random {text!r}: {v!r} is not a number")
+    if hi < lo:
+        raise ValueError(f"--random {text!r}: hi < lo")
+    return key, lo, hi
+
+
+def make_points(grid: Sequence[str] = (), random: Sequence[str] = (), n_random: int = 0,
+                seed: int = 0) -> tuple[list[str], list[dict]]:
+    """The scan's keys and points: items {"point": i, key: value, ...} for `run_sweep`.
+
+    grid: "key=v1,v2" texts (the Cartesian product, last key fastest); random: "key=lo:hi" texts,
+    `n_random` points drawn uniformly (inclusive integer ranges when lo and hi are integers).
+    """
+    if grid and random:
+        raise ValueError("use either --grid or --random, not both")
+    if not grid and not random:
+        raise ValueError("nothing to scan: give --grid key=v1,v2,... or --random key=lo:hi --points N")
+    if grid:
+        axes = [parse_grid(g) for g in grid]
+        keys = [k for k, _ in axes]
+        combos = list(itertools.product(*[v for _, v in axes]))
+    else:
+        if n_random < 1:
+            raise ValueError(f"--random needs --points N >= 1, got {n_random}")
+        axes_r = [parse_random(r) for r in random]
+        keys = [k for k, _, _ in axes_r]
+        rng = np.random.default_rng(seed)
+        cols = [rng.integers(lo, hi + 1, n_random).tolist() if isinstance(lo, int) and isinstance(hi, int)
+                else [float(f"{x:.6g}") for x in rng.uniform(lo, hi, n_random)] for _, lo, hi in axes_r]
+        combos = list(zip(*cols))
+    if len(set(keys)) != len(keys):
+        raise ValueError(f"a key is scanned twice: {keys}")
+    for k in keys:
+        if k in FIXED_RUN_KEYS:
+            raise ValueError(f"{k} is set by the scan's {FIXED_RUN_KEYS[k]}, not scannable")
+    return keys, [{"point": i, **dict(zip(keys, c))} for i, c in enumerate(combos)]
+
+
+def point_overrides(point: dict, keys: Sequence[str]) -> list[str]:
+    """The config overrides "key=value" (TOML values) of one point."""
+    return [f"{k}={json.dumps(point[k])}" for k in keys]
+
+
+# ------------------------------------------------------------------------------------ structure
+def structure_key(net) -> str:
+    """A digest of everything static in `net`'s compiled step: params and state tree structure,
+    shapes and dtypes, and the jaxpr of one step (taps of convolutions, weight exponents, ...).
+
+    Two networks with equal keys run the same compiled program: one's `step` with the other's
+    params gives the other's results.
+    """
+    inputs = {k: jnp.zeros(v, bool) for k, v in net.spec.inputs.items()}
+    closed = jax.make_jaxpr(net.step)(net.params, net.state, inputs)
+    h = hashlib.sha256()
+    for tree in (net.params, net.state):
+        h.update(str(jax.tree.structure(tree)).encode())
+        h.update(str([(a.shape, str(a.dtype)) for a in jax.tree.leaves(tree)]).encode())
+    h.update(str(closed.jaxpr).encode())
+    for c in closed.consts:
+        a = np.asarray(c)
+        h.update(f"{a.shape}{a.dtype}".encode() + a.tobytes())
+    return h.hexdigest()[:16]
+
+
+def _stack(trees):
+    return jax.tree.map(lambda *a: jnp.stack(a), *trees)
+
+
+# ------------------------------------------------------------------------------------ home mode
+class HomeTrials(NamedTuple):
+    """The trials every point of a home scan runs: seeds x targets."""
+    seeds: tuple[int, ...]
+    targets: tuple[str, ...]
+    events: np.ndarray   # bool[S, T, H, W] input events per seed (shared by points and targets)
+    labels: np.ndarray   # int[H, W] socket quadrant of each field pixel at home
+
+
+def make_home_trials(rig, seeds: Sequence[int], targets: Sequence[str], steps: int, shape=(80, 80),
+                     cache: str | Path | None = None) -> HomeTrials:
+    """Events at the home pose for each seed (computed once; `cache`: an .npz reused when its seeds,
+    steps and rig match)."""
+    from neurojax.experiments import home_pose as home
+    seeds, targets = tuple(int(s) for s in seeds), tuple(targets)
+    rig_id = hashlib.sha256(repr(rig).encode()).hexdigest()[:16]
+    if cache is not None and Path(cache).is_file():
+        d = np.load(cache)
+        if (tuple(d["seeds"]) == seeds and int(d["steps"]) == steps and "rig" in d.files
+                and str(d["rig"]) == rig_id):
+            ev = np.unpackbits(d["packed"], axis=-1, count=shape[0] * shape[1]).astype(bool)
+            return HomeTrials(seeds, targets, ev.reshape(len(seeds), steps, *shape), socket_labels(rig, shape))
+    fn = jax.jit(home.make_home_events(rig), static_argnums=1)
+    ev = np.stack([np.asarray(fn(jax.random.PRNGKey(s), steps)) for s in seeds])
+    if cache is not None:
+        Path(cache).parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(cache, seeds=np.array(seeds), steps=steps, rig=rig_id,
+                            packed=np.packbits(ev.reshape(len(seeds), steps, -1), axis=-1))
+    return HomeTrials(seeds, targets, ev, socket_labels(rig, shape))
+
+
+def socket_labels(rig, shape):
+    from neurojax.experiments.home_pose import socket_labels as labels
+    return labels(rig, shape)
+
+
+def _home_trial(net, onehot, pops, cls_out, pack, params, state, events, user):
+    """One home-pose trial of one point (pure; vmapped). events bool[T, H, W]; user bool[n_classes].
+
+    Returns per-step summaries [T, ...]: sel int32[4] selective spikes per socket quadrant, cls
+    bool[n] read-out spikes, nsm bool[6] (NSM_NODES), actor bool[5], count int32[n_pops] spikes per
+    population and, with `pack`, packed uint8 spikes of every population (in `pops` order).
+    """
+    contact = jnp.zeros((1,), bool)
+
+    def body(s, ev):
+        s, _ = net.step(params, s, {"events": ev, "user": user, "contact": contact})
+        sp = s.spikes
+        out = {"sel": sp["selective"].astype(jnp.int32) @ onehot, "cls": sp[cls_out],
+               "nsm": jnp.concatenate([sp[k] for k in NSM_NODES]), "actor": sp["actor"],
+               "count": jnp.stack([sp[k].sum(dtype=jnp.int32) for k in pops])}
+        if pack:
+            out["packed"] = jnp.packbits(jnp.concatenate([sp[k] for k in pops]))
+        return s, out
+
+    return jax.lax.scan(body, state, events)[1]
+
+
+def batched_home(net, labels: np.ndarray, classifier_out: str, pack: bool) -> Callable:
+    """jit(points x seeds x targets) of `_home_trial` for networks of `net`'s structure.
+
+    Call as f(params[P], state[P], events bool[S, T, H, W], users bool[G, n]) -> summaries [P, S, G, T, ...].
+    """
+    n_lab = int(labels.max()) + 1
+    onehot = jnp.asarray(np.eye(n_lab, dtype=np.int32)[labels.reshape(-1)])
+    trial = partial(_home_trial, net, onehot, tuple(net.spec.populations), classifier_out, pack)
+    f = jax.vmap(trial, (None, None, None, 0))
+    f = jax.vmap(f, (None, None, 0, None))
+    return jax.jit(jax.vmap(f, (0, 0, None, None)))
+
+
+def _first(x: np.ndarray) -> int | None:
+    idx = np.flatnonzero(x)
+    return int(idx[0]) + 1 if idx.size else None
+
+
+def home_metrics(out: dict[str, np.ndarray], classes: Sequence[str], peak_min: int, settle: int = 3) -> dict:
+    """One trial's timeline numbers from its per-step summaries (host numpy; 1-based steps).
+
+    The same rules as `neurojax.paper.timeline.timeline` (peaks settle on a socket after `settle`
+    steps with >= peak_min selective spikes; final selection; CoS; EB2 onset after CoS) and, as in
+    `neurojax.experiments.closed_loop.record`, each read-out classification before EB2 onset is scored against the
+    socket under the selective peak at that step.
+    """
+    sel, cls, nsm = out["sel"], out["cls"], out["nsm"]
+    T = sel.shape[0]
+    where = np.where(sel.sum(1) >= peak_min, sel.argmax(1), -1)
+    visited, run_q, run_n = [], -1, 0
+    for t in range(T):
+        run_n = run_n + 1 if where[t] == run_q else 1
+        run_q = where[t]
+        if run_q >= 0 and run_n == settle and (not visited or visited[-1] != classes[run_q]):
+            visited.append(classes[run_q])
+    final = classes[where[-1]] if where[-1] >= 0 else (visited[-1] if visited else None)
+    node = {k: nsm[:, i] for i, k in enumerate(NSM_NODES)}
+    cos = _first(node["eb1_cos"])
+    onset = _first(node["eb2_intention"] & (np.arange(T) + 1 >= (cos or T + 1)))
+    steps = np.flatnonzero(cls.any(axis=1))
+    steps = steps[steps + 1 < (onset or T + 1)]
+    guess = cls[steps].argmax(1)
+    correct = int(((where[steps] >= 0) & (where[steps] == guess)).sum())
+    return {"final_selection": final, "visited": visited, "cos_step": cos, "eb2_onset_step": onset,
+            "n_classifications": int(steps.size), "n_correct": correct,
+            "spikes_per_step": float(out["count"].sum(1).mean())}
+
+
+def _mean(xs) -> float:
+    xs = [x for x in xs if x is not None]
+    return float(np.mean(xs)) if xs else float("nan")
+
+
+def summarize_home(trials: list[dict], targets: Sequence[str]) -> dict:
+    """A point's row from its trials' `home_metrics` (trials in seed-major, target-minor order)."""
+    from neurojax.experiments import stats
+    hits = [t["final_selection"] == g for t, g in zip(trials, targets)]
+    n_cls = sum(t["n_classifications"] for t in trials)
+    lo, hi = stats.wilson_ci(sum(hits), len(hits))
+    return {"trials": len(trials),
+            "final_selection_rate": sum(hits) / len(hits), "final_selection_ci95": [lo, hi],
+            "cos_rate": float(np.mean([t["cos_step"] is not None for t in trials])),
+            "mean_cos_step": _mean(t["cos_step"] for t in trials),
+            "eb2_rate": float(np.mean([t["eb2_onset_step"] is not None for t in trials])),
+            "mean_eb2_onset_step": _mean(t["eb2_onset_step"] for t in trials),
+            "classification_accuracy": sum(t["n_correct"] for t in trials) / n_cls if n_cls else float("nan"),
+            "n_classifications": n_cls,
+            "spikes_per_step": _mean(t["spikes_per_step"] for t in trials),
+            "final_selections": [t["final_selection"] or "" for t in trials]}
+
+
+@dataclasses.dataclass
+class Timing:
+    """Wall time of a scan's compiled calls (compile apart) and the point-trials they ran."""
+    compile_s: float = 0.0
+    run_s: float = 0.0
+    point_trials: int = 0      # real (unpadded) points x trials run
+    steps: int = 0
+    compiles: int = 0
+    build_s: float = 0.0       # host: configs, pipelines, structure keys
+    events_s: float = 0.0
+    metrics_s: float = 0.0     # host: metrics and energy
+
+    def rate(self) -> float:
+        """points x trials per second of compiled run time."""
+        return self.point_trials / self.run_s if self.run_s else float("nan")
+
+    def as_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["point_trials_per_s"] = self.rate()
+        d["point_trial_steps_per_s"] = self.rate() * self.steps
+        return d
+
+
+class HomeScan:
+    """A home-pose scan: the points' configs, structure groups, the shared trials and a compile cache.
+
+    `trials` may be set after construction (validate and group first, then compute the events).
+    `run_chunk(items)` (for `sweep.run_sweep`) runs a list of points, group by group, padding each
+    group's batch to `chunk` points so every structure compiles once.
+    """
+
+    def __init__(self, keys: Sequence[str], points: Sequence[dict], trials: HomeTrials | None = None, *, config=None,
+                 sets: Sequence[str] = (), chunk: int = 4, energy_steps: int = 0, numerics: str | None = None):
+        from neurojax.paper import build_pipeline, load_config
+        t0 = time.monotonic()
+        self.keys, self.trials, self.chunk = list(keys), trials, max(1, int(chunk))
+        self.config, self.sets, self.numerics = config, list(sets), numerics
+        self.energy_steps = int(energy_steps)
+        self.timing = Timing()
+        for k in self.keys:
+            if k.startswith(RIG_SECTIONS) or k.startswith("robot."):
+                raise ValueError(f"{k}: home scans share one event stream; camera/DVS/robot keys scan "
+                                 "only in --mode robot")
+        self.cfgs = {}
+        for p in points:   # validate every point before anything is built or traced
+            try:
+                self.cfgs[p["point"]] = load_config(config, self.sets + point_overrides(p, self.keys))
+            except ValueError as err:
+                raise ValueError(f"scan point {p['point']} ({', '.join(point_overrides(p, self.keys))}): "
+                                 f"{err}") from None
+        self._build = lambda i: build_pipeline(self.cfgs[i], numerics=numerics)
+        self.group = {}
+        self._rep, self._fns, self._energy = {}, {}, {}
+        for p in points:
+            pipe = self._build(p["point"])
+            key = structure_key(pipe.net)
+            self.group[p["point"]] = key
+            self._rep.setdefault(key, pipe)
+        self.timing.build_s = time.monotonic() - t0
+
+    def ordered(self, points: Sequence[dict]) -> list[dict]:
+        """The points grouped by structure (groups in order of first appearance), for chunking."""
+        order = {k: i for i, k in enumerate(dict.fromkeys(self.group[p["point"]] for p in points))}
+        return sorted(points, key=lambda p: (order[self.group[p["point"]]], p["point"]))
+
+    @property
+    def n_groups(self) -> int:
+        return len(self._rep)
+
+    def _fn(self, key: str, params, state, events, users):
+        if key not in self._fns:
+            rep = self._rep[key]
+            f = batched_home(rep.net, self.trials.labels, rep.classifier_out, self.energy_steps > 0)
+            t0 = time.monotonic()
+            self._fns[key] = f.lower(params, state, events, users).compile()
+            self.timing.compile_s += time.monotonic() - t0
+            self.timing.compiles += 1
+        return self._fns[key]
+
+    def run_points(self, ids: Sequence[int]) -> tuple[list, dict]:
+        """Run points `ids` (one structure group) in one compiled call: their pipelines and summaries
+        (numpy [P, S, G, T, ...]); the batch is padded to `chunk` points by repeating the last."""
+        keys = {self.group[i] for i in ids}
+        if len(keys) != 1:
+            raise ValueError(f"points {list(ids)} span {len(keys)} structure groups; run each group alone")
+        pipes = [self._build(i) for i in ids]
+        pad = pipes + [pipes[-1]] * (max(self.chunk, len(pipes)) - len(pipes))
+        params = _stack([p.net.params for p in pad])
+        state = _stack([p.net.state for p in pad])
+        events = jnp.asarray(self.trials.events)
+        users = jnp.asarray(np.stack([pipes[0].user_input(t) for t in self.trials.targets]))
+        (params, state), _ = sharding.shard_batch((params, state))  # points spread over all devices
+        fn = self._fn(keys.pop(), params, state, events, users)
+        t0 = time.monotonic()
+        out = jax.block_until_ready(fn(params, state, events, users))
+        self.timing.run_s += time.monotonic() - t0
+        self.timing.point_trials += len(ids) * len(self.trials.seeds) * len(self.trials.targets)
+        self.timing.steps = int(self.trials.events.shape[1])
+        return pipes, {k: np.asarray(v)[:len(ids)] for k, v in out.items()}
+
+    def run_chunk(self, items: Sequence[dict]) -> list[dict]:
+        """`sweep.run_sweep`'s run_chunk: one row (metrics) per point item, in order."""
+        rows = {}
+        by_group: dict[str, list[int]] = {}
+        for it in items:
+            by_group.setdefault(self.group[it["point"]], []).append(it["point"])
+        targets = [g for _ in self.trials.seeds for g in self.trials.targets]
+        for key, ids in by_group.items():
+            for lo in range(0, len(ids), self.chunk):
+                part = ids[lo:lo + self.chunk]
+                pipes, out = self.run_points(part)
+                t0 = time.monotonic()
+                for j, (i, pipe) in enumerate(zip(part, pipes)):
+                    trials = [home_metrics({k: v[j, s, g] for k, v in out.items()}, pipe.classes,
+                                           self.cfgs[i].run.peak_min)
+                              for s in range(len(self.trials.seeds)) for g in range(len(self.trials.targets))]
+                    row = summarize_home(trials, targets)
+                    row["energy_mj"] = (self._energy_mj_for(key, pipe, out["packed"][j])
+                                        if self.energy_steps > 0 else float("nan"))
+                    row["group"] = key
+                    rows[i] = row
+                self.timing.metrics_s += time.monotonic() - t0
+        return [rows[it["point"]] for it in items]
+
+    def _energy_mj_for(self, key: str, pipe, packed: np.ndarray) -> float:
+        """Mean Loihi 2 energy per trial (mJ) of a point from its packed spikes [S, G, T, nbytes].
+
+        `energy_per_trial` costs each step on its own, so every k-th step is costed (about
+        `energy_steps` per trial), all trials of the point in one call, and the sum scaled by k.
+        """
+        from neurojax.loihi.report import energy_per_trial
+        from neurojax.experiments.closed_loop import make_energy_model
+        if key not in self._energy:
+            self._energy[key] = make_energy_model(self._rep[key].net)
+        em = self._energy[key]
+        S, G, T, _ = packed.shape
+        k = max(1, -(-T // self.energy_steps))
+        idx = np.arange(k - 1, T, k)
+        spikes = {p: v.reshape((-1,) + v.shape[3:]) for p, v in unpack(pipe, packed[:, :, idx]).items()}
+        total = energy_per_trial(pipe.net, spikes, em.hw, em.calibration, em.partition)
+        return total * (T / idx.size) / (S * G)
+
+
+def unpack(pipe, packed: np.ndarray) -> dict[str, np.ndarray]:
+    """uint8[..., nbytes] packed spikes of `_home_trial` -> population -> bool[..., *shape]."""
+    pops = tuple(pipe.net.spec.populations)
+    shapes = [tuple(pipe.net.spec.populations[p].shape) for p in pops]
+    sizes = [math.prod(s) for s in shapes]
+    lead = packed.shape[:-1]
+    bits = np.unpackbits(packed, axis=-1, count=sum(sizes)).astype(bool)
+    out, lo = {}, 0
+    for p, n, shp in zip(pops, sizes, shapes):
+        out[p] = bits[..., lo:lo + n].reshape(lead + shp)
+        lo += n
+    return out
+
+
+# ------------------------------------------------------------------------------------ robot mode
+def robot_chunk_runner(keys: Sequence[str], build_loop: Callable[[list[str]], Any], seeds: Sequence[int],
+                       targets: Sequence[str], energy: bool = False, timing: Timing | None = None) -> Callable:
+    """run_chunk for robot scans: each point's Loop (`build_loop(overrides)`) runs every trial
+    (seeds x targets) in one `neurojax.experiments.closed_loop.run_batch` call; the row holds `experiments.trials.summarize`'s
+    success rate, classification accuracy, offset and time (values; 95 % intervals as lists)."""
+    from neurojax.experiments.trials import summarize
+    from neurojax.experiments import closed_loop as rtrial
+
+    tr_seeds = [s for s in seeds for _ in targets]
+    tr_targets = [g for _ in seeds for g in targets]
+
+    def run_chunk(items):
+        rows = []
+        for it in items:
+            loop = build_loop(point_overrides(it, keys))
+            em = rtrial.make_energy_model(loop.pipe.net) if energy else None
+            t0 = time.monotonic()
+            log = rtrial.run_batch(loop, tr_seeds, tr_targets)
+            if timing is not None:
+                timing.run_s += time.monotonic() - t0
+                timing.point_trials += len(tr_seeds)
+            recs = [rtrial.record(loop, log, i, g, em) for i, g in enumerate(tr_targets)]
+            s = summarize(recs)
+            row = {"trials": len(recs)}
+            for k in ROBOT_METRICS + ("contact_rate", "energy_mj"):
+                row[k] = s[k]["value"]
+                row[f"{k}_ci95"] = list(s[k]["ci95"])
+            row["visited"] = [r["visited"] for r in recs]
+            rows.append(row)
+        return rows
+
+    return run_chunk
+
+
+# ------------------------------------------------------------------------------------ plots
+def plot_scan(table: list[dict], keys: Sequence[str], metrics: Sequence[str], out: Path,
+              random: bool = False) -> list[Path]:
+    """Heatmaps (2-key grid), lines (1 key) or scatter plots (random / more keys) of each metric."""
+    from neurojax.experiments import record_plots as plots_sweep
+    out = Path(out)
+    paths = []
+    for m in metrics:
+        if not any(isinstance(r.get(m), (int, float)) and r.get(m) == r.get(m) for r in table):
+            continue
+        if len(keys) == 2 and not random:
+            paths.append(plots_sweep.heatmap(table, keys[0], keys[1], m, out / f"scan_{m}.png"))
+        elif len(keys) == 1:
+            paths.append(plots_sweep.lines(table, keys[0], m, None, out / f"scan_{m}.png"))
+        else:
+            paths.append(_scatter(table, keys, m, out / f"scan_{m}.png"))
+    return paths
+
+
+def _scatter(table, keys, value, path) -> Path:
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(3.2 * len(keys), 3.0), dpi=100)
+    axes = fig.subplots(1, len(keys), squeeze=False)[0]
+    for ax, k in zip(axes, keys):
+        ax.scatter([float(r[k]) for r in table], [float(r[value]) for r in table], s=12)
+        ax.set_xlabel(k, fontsize=8)
+        ax.set_ylabel(value, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    return Path(path)
+
+
+def format_table(table: list[dict], keys: Sequence[str], metrics: Sequence[str]) -> str:
+    """The scan's table as aligned text (one row per point)."""
+    cols = ["point", *keys, *metrics]
+
+    def cell(v):
+        if isinstance(v, float):
+            return "-" if v != v else f"{v:.3g}"
+        return str(v)
+
+    rows = [[cell(r.get(c)) for c in cols] for r in table]
+    w = [max(len(c), *(len(r[i]) for r in rows)) if rows else len(c) for i, c in enumerate(cols)]
+    lines = ["  ".join(c.rjust(w[i]) for i, c in enumerate(cols))]
+    lines += ["  ".join(v.rjust(w[i]) for i, v in enumerate(r)) for r in rows]
+    return "\n".join(lines)

@@ -3,14 +3,13 @@
 Usage: python benchmarks/bench_camera.py --batch 1 [--reps 5] [--no-unroll] [--render-only] [--kernel xla|pallas]
 Prints one JSON line; compile time is reported apart from the steady-state time. --render-only times
 one 640x480 `render` alone (board compiled in, pose a jit argument, as for the robot's camera).
---kernel picks `frame_bin`'s implementation (robot/camera.py `kernel_choice`; default pallas on a GPU,
+--kernel picks the bin's implementation (`camera.kernel`, robot/event_camera.py; auto is pallas on a GPU,
 xla elsewhere; pallas off GPU runs interpreted, slowly).
 """
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 
 import jax
@@ -18,6 +17,7 @@ import jax.numpy as jnp
 
 from robot import dvs
 from robot import camera as C
+from robot import event_camera as E
 from robot import socketboard as S
 
 
@@ -28,11 +28,11 @@ def main() -> None:
     ap.add_argument("--no-unroll", action="store_true", help="keep the sub-sample scan rolled")
     ap.add_argument("--set", action="append", default=[], help="config override, e.g. dvs.n_sub=10")
     ap.add_argument("--render-only", action="store_true", help="time one render, no DVS")
-    ap.add_argument("--kernel", choices=("xla", "pallas"), help="frame_bin implementation (default: $NEUROJAX_CAMERA_KERNEL, else pallas on GPU, xla off it)")
+    ap.add_argument("--kernel", choices=("auto", "xla", "pallas"), default="auto",
+                    help="DVS bin implementation (camera.kernel): auto = pallas on a GPU, xla elsewhere")
     a = ap.parse_args()
-    if a.kernel:
-        os.environ["NEUROJAX_CAMERA_KERNEL"] = a.kernel
     cfg = C.load_rig(overrides=a.set)
+    kernel = E.resolve_kernel(a.kernel)
     board, cam = S.make_board(cfg.scene), C.make_camera(cfg.camera)
     if a.render_only:
         render_only(board, cam, C.home_pose(cfg), a.reps)
@@ -48,7 +48,7 @@ def main() -> None:
 
     def trial_bin(tremor, state, key, t0):
         poses = C.tremor_poses(home, tremor, C.bin_times(t0, n_sub, bin_s))
-        return C.frame_bin(board, cam, params, state, key, poses, unroll=not a.no_unroll)
+        return E.frame_bin(board, cam, params, state, key, poses, kernel=kernel, unroll=not a.no_unroll)
 
     tremors, states = jax.jit(jax.vmap(trial_init))(keys)
     run = jax.jit(jax.vmap(trial_bin, (0, 0, 0, None)))
@@ -66,7 +66,7 @@ def main() -> None:
     print(json.dumps({
         "bench": "camera_bin", "device": str(jax.devices()[0]), "jax": jax.__version__,
         "batch": a.batch, "width": cam.width, "height": cam.height, "n_sub": n_sub,
-        "primitives": int(board.refl.shape[0]), "unroll": not a.no_unroll, "kernel": C.kernel_choice(),
+        "primitives": int(board.refl.shape[0]), "unroll": not a.no_unroll, "kernel": kernel,
         "reps": a.reps,
         "compile_s": round(compile_s, 2), "s_per_call": round(per_call, 5),
         "frames_per_s": round(a.batch / per_call, 2), "events_per_frame": float(counts.sum() / a.batch)}))

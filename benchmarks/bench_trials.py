@@ -23,7 +23,6 @@ import jax
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from robot import dvs  # noqa: E402
 from neurojax.experiments import trials as cmd  # noqa: E402
 from neurojax.experiments import closed_loop as trial  # noqa: E402
 
@@ -38,11 +37,10 @@ def main() -> None:
     ap.add_argument("--energy", action="store_true", help="include the per-trial energy estimate in the sweep")
     ap.add_argument("--segment", type=int, default=trial.SEGMENT, help="mjx: control steps per device call")
     ap.add_argument("--set", action="extend", nargs="+", default=[])
-    ap.add_argument("--unroll", choices=["auto", "on", "off"], default="auto",
-                    help="DVS sub-sample scan: platform default (robot.dvs.UNROLL), unrolled or rolled")
+    ap.add_argument("--unroll", choices=["on", "off"], default="on",
+                    help="DVS sub-sample scan unrolled or rolled (dvs.unroll)")
     a = ap.parse_args()
-    if a.unroll != "auto":
-        dvs.UNROLL[jax.default_backend()] = a.unroll == "on"
+    a.set = [*a.set, f"dvs.unroll={'true' if a.unroll == 'on' else 'false'}"]
     dt = 0.02
     args = cmd.TrialsConfig(backend=a.backend, rig=a.rig, time_limit_s=a.steps * dt, overrides=cmd.Overrides.route(a.set))
     t = time.perf_counter()
@@ -51,7 +49,7 @@ def main() -> None:
     seeds = list(range(a.batch))
     targets = [loop.pipe.classes[i % 4] for i in seeds]
     res = {"backend": a.backend, "rig": info["rig"], "batch": a.batch, "steps": loop.steps,
-           "device": str(jax.devices()[0]), "unroll": dvs.UNROLL.get(jax.default_backend(), True),
+           "device": str(jax.devices()[0]), "unroll": a.unroll == "on",
            "cpu_count": os.cpu_count(), "build_s": round(build_s, 2)}
     if a.backend == "native":
         t = time.perf_counter()

@@ -1,9 +1,10 @@
 """Physics environment: the iiwa peg arm over the socketboard, one interface, two backends.
 
-`make_arm(cfg) -> Arm` (host side, raises on bad config), `reset(arm, key) -> ArmState`,
+`make_arm(cfg, rig) -> Arm` (host side, raises on bad config; the board and camera come from the rig's
+scene, robot/world.py), `reset(arm, key) -> ArmState`,
 `step(arm, state, actor_counts, key) -> (ArmState, ArmObs)`: one control step (n_substeps physics
-substeps, 20 ms by default). Backend "native": C MuJoCo on one scratch `MjData` held by the `Arm`
-(states are plain arrays; loop over trials in Python; not thread-safe). Backend "mjx": pure JAX,
+substeps, 20 ms by default). Backend "native": C MuJoCo on one scratch `MjData` per model (states
+are plain arrays; loop over trials in Python; not thread-safe). Backend "mjx": pure JAX,
 jit/vmap-able (`jax.jit(step)` with `arm` as an argument works: its model-specific parts are
 static or pytree leaves). Both use the same XML and the same state layout, so a state made by one
 backend steps on the other. Paper sections: "Simulated Robot", "Visual Servoing", "Real Robot".
@@ -23,14 +24,13 @@ import numpy as np
 from neurojax.engine import config as nconfig
 from neurojax.engine.config import choices
 
-from . import controller as ctl
-from . import iiwa
-from .controller import ControllerConfig
-from .iiwa import (ArmConfig, BoardConfig, CameraConfig, HomeConfig, PhysicsConfig, ToolConfig,
+from robot import controller as ctl
+from robot import mjcf
+from robot.camera import MUJOCO_TO_CAMERA, RigConfig, load_rig
+from robot.controller import ControllerConfig
+from robot.mjcf import (ArmConfig, BoardConfig, CameraConfig, HomeConfig, PhysicsConfig, ToolConfig,
                    LOCKED_JOINT, N_JOINTS)
 
-# MuJoCo camera frame (x right, y up, looks along -z) -> OpenCV/robot.camera (x right, y down, z optical)
-_FLIP_YZ = np.array([1.0, -1.0, -1.0])  # multiplies the columns of the site rotation
 VEL_LIMIT = 1e3  # rad/s: faster than this counts as unstable physics (`bad`)
 
 
@@ -40,8 +40,6 @@ class RobotConfig:
     backend: str = dataclasses.field(default="native", metadata=choices("native", "mjx"))
     arm: ArmConfig = dataclasses.field(default_factory=ArmConfig)
     tool: ToolConfig = dataclasses.field(default_factory=ToolConfig)
-    camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
-    board: BoardConfig = dataclasses.field(default_factory=BoardConfig)
     home: HomeConfig = dataclasses.field(default_factory=HomeConfig)
     physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
@@ -80,7 +78,6 @@ class Arm:
     """A built arm: spec + models + arrays needed by `reset`/`step`."""
     spec: ArmSpec = dataclasses.field(metadata=dict(static=True))
     mj_model: mujoco.MjModel = dataclasses.field(metadata=dict(static=True))
-    mj_data: mujoco.MjData = dataclasses.field(metadata=dict(static=True))  # native scratch
     mjx_model: object          # mjx.Model for backend "mjx", else None
     home_q: jax.Array          # f[7] rad
     R_des: jax.Array           # f[3, 3] tip orientation held by the controller (home)
@@ -127,14 +124,14 @@ def _id(m: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
     return i
 
 
-def _compile(cfg: RobotConfig) -> tuple[str, mujoco.MjModel]:
+def _compile(cfg: RobotConfig, cam: CameraConfig, board: BoardConfig) -> tuple[str, mujoco.MjModel]:
     c = cfg.controller
     for name, v in (("controller.kp", c.kp), ("controller.kv", c.kv)):
         if len(v) != N_JOINTS:
             raise ValueError(f"{name} must have {N_JOINTS} values, got {len(v)}")
     if min(c.kp) <= 0:
         raise ValueError(f"controller.kp must be > 0 for every joint, got {c.kp}")
-    xml = iiwa.build_xml(cfg.arm, cfg.tool, cfg.camera, cfg.board, cfg.physics, c.kp, c.kv)
+    xml = mjcf.build_xml(cfg.arm, cfg.tool, cam, board, cfg.physics, c.kp, c.kv)
     try:
         model = mujoco.MjModel.from_xml_string(xml)
     except ValueError as err:
@@ -162,43 +159,44 @@ def _ik(m: mujoco.MjModel, d: mujoco.MjData, site: int, pos: np.ndarray, R: np.n
     return q
 
 
-def solve_home_q(cfg: RobotConfig, model: mujoco.MjModel | None = None) -> np.ndarray:
-    """Home joint angles (rad): camera looking straight down from `home_camera_height`.
+def solve_home_q(cfg: RobotConfig, model: mujoco.MjModel, cam: CameraConfig, board: BoardConfig) -> np.ndarray:
+    """Home joint angles (rad): camera looking straight down from `cam.home_height`.
 
     home.aim = "camera": the optical axis passes through the board centre (the board fills the
     view); "peg": the peg axis passes through the board centre. Joint 3 sits at its locked value.
     Raises ValueError if the pose is not reachable within 0.1 mm.
     """
-    if model is None:
-        model = _compile(cfg)[1]
     d = mujoco.MjData(model)
-    cam = _id(model, mujoco.mjtObj.mjOBJ_SITE, "camera")
-    h = iiwa.home_camera_height(cfg.board, cfg.camera)
-    off = iiwa.camera_offset(cfg.tool, cfg.camera)
-    cx, cy = cfg.board.centre
+    site = _id(model, mujoco.mjtObj.mjOBJ_SITE, "camera")
+    h = cam.home_height
+    off = mjcf.camera_offset(cfg.tool, cam)
+    cx, cy = board.centre
     target = np.array([cx, cy + (off if cfg.home.aim == "peg" else 0.0), h])
     q0 = np.radians([0.0, 45.0, cfg.arm.locked_joint_deg, -90.0, 0.0, 45.0, 0.0])
-    q = _ik(model, d, cam, target, np.eye(3), q0, LOCKED_JOINT)
+    q = _ik(model, d, site, target, np.eye(3), q0, LOCKED_JOINT)
     d.qpos[:] = q
     mujoco.mj_kinematics(model, d)
-    err = np.linalg.norm(d.site_xpos[cam] - target)
+    err = np.linalg.norm(d.site_xpos[site] - target)
     if err > 1e-4:
         raise ValueError(f"home pose unreachable: camera target {target} missed by {err:.4f} m "
                          f"(arm.base_pos = {cfg.arm.base_pos}, camera.home_height = {h:.3f})")
     return q
 
 
-def make_arm(cfg: RobotConfig) -> Arm:
-    """Build the model for `cfg.backend`, solve the home pose and look up ids. Raises ValueError."""
-    iiwa.check_config(cfg.arm, cfg.tool, cfg.camera, cfg.board, cfg.home)
-    xml, m = _compile(cfg)
+def make_arm(cfg: RobotConfig, rig: RigConfig | None = None) -> Arm:
+    """Build the model for `cfg.backend` over the board of `rig` (default configs/scene.toml), solve the
+    home pose and look up ids. Raises ValueError."""
+    rig = rig or load_rig()
+    view, board = mjcf.arm_camera(rig), mjcf.arm_board(rig.scene)
+    mjcf.check_config(cfg.arm, cfg.tool, view, board, cfg.home)
+    xml, m = _compile(cfg, view, board)
     d = mujoco.MjData(m)
     obj = mujoco.mjtObj
     tip = _id(m, obj.mjOBJ_SITE, "tip")
     cam = _id(m, obj.mjOBJ_SITE, "camera")
     ft = _id(m, obj.mjOBJ_SITE, "ft")
     ft_adr = int(m.sensor_adr[_id(m, obj.mjOBJ_SENSOR, "ft_force")])
-    q_home = np.radians(cfg.home.q_deg) if cfg.home.q_deg else solve_home_q(cfg, m)
+    q_home = np.radians(cfg.home.q_deg) if cfg.home.q_deg else solve_home_q(cfg, m, view, board)
     q_locked = math.radians(cfg.arm.locked_joint_deg)
     if abs(q_home[LOCKED_JOINT] - q_locked) > 1e-9:
         raise ValueError(f"home.q_deg[2] must equal arm.locked_joint_deg = {cfg.arm.locked_joint_deg}")
@@ -219,7 +217,7 @@ def make_arm(cfg: RobotConfig) -> Arm:
         backend=cfg.backend, n_substeps=cfg.physics.n_substeps, timestep=cfg.physics.timestep,
         control_dt=cfg.physics.n_substeps * cfg.physics.timestep, window=c.window, nq=m.nq, nv=m.nv,
         tip_site=tip, cam_site=cam, ft_site=ft, tip_body=int(m.site_bodyid[tip]),
-        cam_body=int(m.site_bodyid[cam]), ft_adr=ft_adr, q_locked=q_locked, rim=cfg.board.rim_width,
+        cam_body=int(m.site_bodyid[cam]), ft_adr=ft_adr, q_locked=q_locked, rim=board.rim_width,
         plug_half_xy=(float(half_world[0]), float(half_world[1])), ctrl=c)
     mjx_model = None
     if cfg.backend == "mjx":
@@ -230,10 +228,9 @@ def make_arm(cfg: RobotConfig) -> Arm:
             raise ValueError(f"the model uses a feature MJX lacks: {err}") from None
     noise = np.full(7, math.radians(cfg.home.q_noise_deg))
     noise[LOCKED_JOINT] = 0.0
-    mujoco.mj_resetData(m, d)
-    return Arm(spec=spec, mj_model=m, mj_data=d, mjx_model=mjx_model, home_q=q_home, R_des=R_des,
-               ft_baseline=ft_base, board_centre=np.array(cfg.board.centre, float),
-               socket_rects=iiwa.socket_rects(cfg.board), kp=kp, kv=kv, q_noise=noise, xml=xml)
+    return Arm(spec=spec, mj_model=m, mjx_model=mjx_model, home_q=q_home, R_des=R_des,
+               ft_baseline=ft_base, board_centre=np.array(board.centre, float),
+               socket_rects=mjcf.socket_rects(board), kp=kp, kv=kv, q_noise=noise, xml=xml)
 
 
 # ------------------------------------------------------------------------------------ kinematics
@@ -244,7 +241,7 @@ class Kinematics(NamedTuple):
     tip_pos: np.ndarray      # f[3]
     tip_mat: np.ndarray      # f[3, 3]
     cam_pos: np.ndarray      # f[3]
-    cam_mat: np.ndarray      # f[3, 3]
+    cam_mat: np.ndarray      # f[3, 3] camera rotation, robot/camera.py `Pose.rot` convention
 
 
 def forward_kinematics(arm: Arm, q) -> Kinematics:
@@ -255,8 +252,9 @@ def forward_kinematics(arm: Arm, q) -> Kinematics:
     mujoco.mj_kinematics(m, d)
     fl = _id(m, mujoco.mjtObj.mjOBJ_SITE, "flange")
     s = arm.spec
-    g = lambda i: (d.site_xpos[i].copy(), d.site_xmat[i].reshape(3, 3).copy())
-    return Kinematics(*g(fl), *g(s.tip_site), *g(s.cam_site))
+    g = lambda i: (d.site_xpos[i].copy(), d.site_xmat[i].reshape(3, 3).copy())  # noqa: E731
+    cam_pos, cam_mat = g(s.cam_site)
+    return Kinematics(*g(fl), *g(s.tip_site), cam_pos, cam_mat * MUJOCO_TO_CAMERA)
 
 
 # ------------------------------------------------------------------------------------ reset/step
@@ -316,9 +314,21 @@ def _bad_obs(arm: Arm, state: ArmState) -> ArmObs:
                   np.zeros((), bool), np.array(-1, np.int32), np.ones((), bool))
 
 
+_SCRATCH: dict[int, tuple[mujoco.MjModel, mujoco.MjData]] = {}
+
+
+def _scratch(m: mujoco.MjModel) -> mujoco.MjData:
+    """The native backend's reusable MjData of model `m`; every step first writes the state it reads."""
+    hit = _SCRATCH.get(id(m))
+    if hit is None or hit[0] is not m:
+        hit = _SCRATCH[id(m)] = (m, mujoco.MjData(m))
+    return hit[1]
+
+
 def step_native(arm: Arm, state: ArmState, counts: np.ndarray, forces: np.ndarray) -> tuple[ArmState, ArmObs]:
     """C MuJoCo control step with explicit vibration forces f[n_sub, 3] (see `step`)."""
-    s, m, d = arm.spec, arm.mj_model, arm.mj_data
+    s, m = arm.spec, arm.mj_model
+    d = _scratch(m)
     if bool(state.bad):
         return state, _bad_obs(arm, state)
     n = s.n_substeps
@@ -345,7 +355,7 @@ def step_native(arm: Arm, state: ArmState, counts: np.ndarray, forces: np.ndarra
             d.xfrc_applied[s.cam_body, :3] = forces[k]
             mujoco.mj_step(m, d)
             cam_pos[k] = d.site_xpos[s.cam_site]
-            cam_mat[k] = d.site_xmat[s.cam_site].reshape(3, 3) * _FLIP_YZ
+            cam_mat[k] = d.site_xmat[s.cam_site].reshape(3, 3) * MUJOCO_TO_CAMERA
             ft[k] = d.site_xmat[s.ft_site].reshape(3, 3) @ d.sensordata[s.ft_adr:s.ft_adr + 3]
         warned = any(d.warning[i].number > warn0[i] for i in range(len(d.warning)))
         ok = (not warned and np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
@@ -386,7 +396,7 @@ def step_mjx(arm: Arm, state: ArmState, counts: jax.Array, forces: jax.Array) ->
         d = d.replace(xfrc_applied=d.xfrc_applied.at[s.cam_body, :3].set(f))
         d = mjx.step(m, d)
         ftw = d.site_xmat[s.ft_site] @ d.sensordata[s.ft_adr:s.ft_adr + 3]
-        return d, (d.site_xpos[s.cam_site], d.site_xmat[s.cam_site] * jnp.asarray(_FLIP_YZ), ftw)
+        return d, (d.site_xpos[s.cam_site], d.site_xmat[s.cam_site] * jnp.asarray(MUJOCO_TO_CAMERA), ftw)
 
     d, (cam_pos, cam_mat, ft) = jax.lax.scan(sub, d, forces)
     bad = (jnp.asarray(state.bad) | ~finite_in | ~jnp.isfinite(d.qpos).all() | ~jnp.isfinite(d.qvel).all()

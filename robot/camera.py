@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from functools import partial
 from pathlib import Path
 from typing import NamedTuple
@@ -25,12 +24,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from neurojax.engine import config as nconfig
-from robot import dvs
-from neurojax.engine.config import rng
-from robot import socketboard
+from neurojax.engine.config import choices, rng
+from robot import dvs, socketboard
 from robot.socketboard import Board, SceneConfig
 
-_EPS_I = 1e-3  # intensity floor before the log, so log intensity stays finite
+EPS_I = 1e-3  # intensity floor before the log, so log intensity stays finite
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,6 +49,8 @@ class CameraConfig:
     focal_px: float = dataclasses.field(default=640.0, metadata=rng(1.0, 1e5))
     home_height_mm: float = dataclasses.field(default=100.0, metadata=rng(1.0, 5000.0))
     background: float = dataclasses.field(default=0.02, metadata=rng(0.0, 100.0))
+    # how a DVS bin is rendered (robot/event_camera.py): auto = the fused Pallas kernel on a GPU, XLA elsewhere
+    kernel: str = dataclasses.field(default="auto", metadata=choices("auto", "xla", "pallas"))
     occluders: tuple[OccluderConfig, ...] = ()
 
 
@@ -116,9 +116,14 @@ def make_camera(cfg: CameraConfig) -> Camera:
                   occ_level=f32([o.intensity for o in cfg.occluders]), width=w, height=h)
 
 
+# MuJoCo camera frame (x right, y up, looks along -z) -> this module's (x right, y down, z optical axis):
+# multiplies the columns of a MuJoCo camera rotation. A MuJoCo camera at the identity looks straight down.
+MUJOCO_TO_CAMERA = np.array([1.0, -1.0, -1.0])
+
+
 def look_down(pos: jax.Array) -> Pose:
     """Pose at `pos` (metres) looking straight down with world +y as image up."""
-    return Pose(jnp.asarray(pos, jnp.float32), jnp.diag(jnp.array([1.0, -1.0, -1.0], jnp.float32)))
+    return Pose(jnp.asarray(pos, jnp.float32), jnp.diag(jnp.asarray(MUJOCO_TO_CAMERA, jnp.float32)))
 
 
 def home_pose(cfg: RigConfig) -> Pose:
@@ -156,8 +161,8 @@ def _rays(cam: Camera, pose: Pose) -> tuple[jax.Array, jax.Array, jax.Array]:
     return tuple(r[i, 0] * u[None, :] + r[i, 1] * v[:, None] + r[i, 2] for i in range(3))
 
 
-def _nearest(x: jax.Array, y: jax.Array, centres: jax.Array) -> list[jax.Array]:
-    """bool[H, W] per group s: centre s of `centres` f32[S, 2] is a nearest one (`_pick` takes the first)."""
+def nearest(x: jax.Array, y: jax.Array, centres: jax.Array) -> list[jax.Array]:
+    """bool[H, W] per group s: centre s of `centres` f32[S, 2] is a nearest one (`pick` takes the first)."""
     score = [x * c[0] + y * c[1] - 0.5 * (c[0] * c[0] + c[1] * c[1]) for c in centres]  # larger = nearer
     best = score[0]
     for sc in score[1:]:
@@ -165,7 +170,7 @@ def _nearest(x: jax.Array, y: jax.Array, centres: jax.Array) -> list[jax.Array]:
     return [sc >= best for sc in score]
 
 
-def _pick(masks: list[jax.Array], v: jax.Array, default: float | None = None) -> jax.Array:
+def pick_masked(masks: list[jax.Array], v: jax.Array, default: float | None = None) -> jax.Array:
     """Per pixel, v[s] for the first group s < n whose mask holds (v f32[n] or n scalars), else `default` (or v[n-1]).
 
     Elementwise selects, not a gather, so the render stays one vectorised fusion.
@@ -185,7 +190,7 @@ def _paint_layer(shade: jax.Array, layer: socketboard.Layer, masks: list[jax.Arr
     direction's dot product shared by all of the group's planes along it. Pixels of a group without
     a primitive in the slot get a never-satisfied first plane there: zero coverage, nothing painted.
     """
-    pick = partial(_pick, masks)
+    pick = partial(pick_masked, masks)
     proj = [x * pick(layer.dirs[:, d, 0]) + y * pick(layer.dirs[:, d, 1]) for d in range(layer.dirs.shape[1])]
     for pos, neg, refl in zip(layer.pos, layer.neg, layer.refl):
         pad = -socketboard.BIG_OFFSET if refl.shape[0] < layer.dirs.shape[0] else None
@@ -220,7 +225,7 @@ def render(board: Board, cam: Camera, pose: Pose) -> jax.Array:
     inv_fp = cam.fx * cos / jnp.maximum(t * norm2, 1e-9)  # pixels per metre on the board
     shade = jnp.broadcast_to(board.table, x.shape)
     shade = _paint_layer(shade, board.base, [], x, y, inv_fp)
-    shade = _paint_layer(shade, board.sockets, _nearest(x, y, board.centres), x, y, inv_fp)
+    shade = _paint_layer(shade, board.sockets, nearest(x, y, board.centres), x, y, inv_fp)
     for g in range(board.glare_amp.shape[0]):
         r2 = (x - board.glare_xy[g, 0]) ** 2 + (y - board.glare_xy[g, 1]) ** 2
         shade = shade + board.glare_amp[g] * jnp.exp(-0.5 * r2 / board.glare_sigma[g] ** 2)
@@ -231,7 +236,7 @@ def render(board: Board, cam: Camera, pose: Pose) -> jax.Array:
         b = cam.occ_box[i]
         inside = jnp.minimum(jnp.minimum(px - b[0], b[2] - px), jnp.minimum(py - b[1], b[3] - py))
         inten = inten + jnp.clip(inside + 0.5, 0.0, 1.0) * (cam.occ_level[i] - inten)
-    return jnp.log(inten + _EPS_I)
+    return jnp.log(inten + EPS_I)
 
 
 def project(cam: Camera, pose: Pose, pts: jax.Array) -> jax.Array:
@@ -246,29 +251,3 @@ def socket_boxes(cfg: RigConfig, cam: Camera, pose: Pose) -> np.ndarray:
     pts = np.concatenate([corners.reshape(-1, 2), np.zeros((corners.size // 2, 1))], 1)
     uv = np.asarray(project(cam, pose, jnp.asarray(pts, jnp.float32))).reshape(corners.shape)
     return np.concatenate([uv.min(1), uv.max(1)], 1)
-
-
-def kernel_choice() -> str:
-    """`frame_bin`'s implementation: $NEUROJAX_CAMERA_KERNEL (xla or pallas), else pallas on a GPU, xla elsewhere.
-
-    Pallas is 1.6-1.8x faster on an H100 (BENCHMARKS.md); off a GPU it only runs interpreted.
-    """
-    default = "pallas" if jax.default_backend() == "gpu" else "xla"
-    choice = os.environ.get("NEUROJAX_CAMERA_KERNEL", default)
-    if choice not in ("xla", "pallas"):
-        raise ValueError(f"NEUROJAX_CAMERA_KERNEL={choice!r}; valid: xla, pallas")
-    return choice
-
-
-def frame_bin(board: Board, cam: Camera, params: dvs.DVSParams, state: dvs.DVSState, key: jax.Array,
-              poses: Pose, unroll: bool | int | None = None) -> tuple[dvs.DVSState, jax.Array, jax.Array]:
-    """Render and sense one 20 ms bin from `poses` (Pose with [n_sub] axis); see `dvs.frame_bin`.
-
-    XLA renders each sub-sample frame; with `kernel_choice()` "pallas" the fused kernel of
-    robot/camera_kernel.py computes the same bin (interpreted off GPU).
-    """
-    if kernel_choice() == "pallas":
-        from robot import camera_kernel
-        return camera_kernel.frame_bin(board, cam, params, state, key, poses, unroll,
-                                       interpret=jax.default_backend() != "gpu")
-    return dvs.frame_bin(partial(render, board, cam), params, state, key, poses, unroll)

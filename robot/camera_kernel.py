@@ -1,6 +1,6 @@
 """Fused Pallas kernel for one DVS bin: all sub-sample renders and DVS sub-steps per pixel tile.
 
-`camera.frame_bin` renders each sub-sample frame with XLA and runs `dvs._substep` after it. Here one
+`event_camera.frame_bin` with kernel xla renders each sub-sample frame with XLA and runs `dvs._substep` after it. Here one
 program of a `pl.pallas_call` grid owns a tile of pixels for the whole bin: it keeps the tile's DVS
 state in registers across the `n_sub` sub-samples and writes only the new reference, the time since
 the last event and the int32 event counts. The per-pixel render repeats `camera.render` operation
@@ -10,7 +10,7 @@ offsets, so one compiled kernel serves every board of the same shapes) and calls
 Uniform tiles are skipped. The pixel-to-board map is projective, so every pixel centre of a tile
 meets the board inside the box around its four corner pixels' board points. Per sub-sample, scalar
 tests on that box decide whether every pixel hits the plane (or none does), every socket group a
-pixel may pick (`camera._nearest`) has each primitive's coverage saturated at exactly 0 or 1, and
+pixel may pick (`camera.nearest`) has each primitive's coverage saturated at exactly 0 or 1, and
 those groups paint the same shade. Then the tile's log intensity is one constant computed with the
 same painting arithmetic on cov in {0, 1}, so it equals the per-pixel render bit for bit; otherwise
 the tile runs the per-pixel render. Glare spots and occluders (static shapes) turn the skip off.
@@ -129,7 +129,7 @@ def _planes(get, sl: _Slot, s: int) -> list[tuple[int, int, jax.Array]]:
 
 def _paint_layer(get, la: _LayerAt, shade, masks: list, x, y, inv_fp):
     """`camera._paint_layer` on packed scalars: the same operations in the same order."""
-    pick = partial(camera._pick, masks)
+    pick = partial(camera.pick_masked, masks)
     dirs = [_dirs(get, la, s) for s in range(la.n_groups)]
     proj = [x * pick([dirs[s][d][0] for s in range(la.n_groups)])
             + y * pick([dirs[s][d][1] for s in range(la.n_groups)]) for d in range(la.n_dirs)]
@@ -167,7 +167,7 @@ def _render(lay: _Layout, get, k: jax.Array, u, v, px, py):
     shade = _paint_layer(get, lay.base, shade, [], x, y, inv_fp)
     s = lay.sockets.n_groups
     centres = [(get(lay.centres + 2 * i), get(lay.centres + 2 * i + 1)) for i in range(s)]
-    shade = _paint_layer(get, lay.sockets, shade, camera._nearest(x, y, centres), x, y, inv_fp)
+    shade = _paint_layer(get, lay.sockets, shade, camera.nearest(x, y, centres), x, y, inv_fp)
     g = lay.n_glare
     for i in range(g):
         gx, gy = get(lay.glare + 2 * i), get(lay.glare + 2 * i + 1)
@@ -178,7 +178,7 @@ def _render(lay: _Layout, get, k: jax.Array, u, v, px, py):
         b = [get(lay.occ + 4 * i + c) for c in range(4)]
         inside = jnp.minimum(jnp.minimum(px - b[0], b[2] - px), jnp.minimum(py - b[1], b[3] - py))
         inten = inten + jnp.clip(inside + 0.5, 0.0, 1.0) * (get(lay.occ + 4 * lay.n_occ + i) - inten)
-    return jnp.log(inten + camera._EPS_I)
+    return jnp.log(inten + camera.EPS_I)
 
 
 def _saturated(get, la: _LayerAt, s: int, shade, box, margin):
@@ -261,11 +261,11 @@ def _tile_uniform(lay: _Layout, get, k: jax.Array, i0, j0, th: int, tw: int):
     cand = _candidates(get, lay, box)
     sat = [jax.lax.cond(c, partial(_saturated, get, lay.sockets, s, shade, box, margin),
                         lambda c=c: (c, shade)) for s, c in enumerate(cand)]  # out of reach: masked below
-    shade = camera._pick(cand, [sh for _, sh in sat])
+    shade = camera.pick_masked(cand, [sh for _, sh in sat])
     for c, (sat_s, sh) in zip(cand, sat):
         ok = ok & (~c | (sat_s & (sh == shade)))
-    hit_value = jnp.log(get(lay.board + 1) * shade + camera._EPS_I)
-    miss_value = jnp.log(bg + camera._EPS_I)
+    hit_value = jnp.log(get(lay.board + 1) * shade + camera.EPS_I)
+    miss_value = jnp.log(bg + camera.EPS_I)
     return (all_hit & ok) | none_hit, jnp.where(none_hit, miss_value, hit_value)
 
 
@@ -348,7 +348,7 @@ def render_pixels(board: Board, cam: Camera, pose: Pose) -> jax.Array:
 def frame_bin(board: Board, cam: Camera, params: dvs.DVSParams, state: dvs.DVSState, key: jax.Array,
               poses: Pose, unroll: bool | int | None = None, interpret: bool = False,
               tile: tuple[int, int] | None = None) -> tuple[dvs.DVSState, jax.Array, jax.Array]:
-    """`camera.frame_bin` as one fused Pallas kernel (`unroll` is ignored: the bin is one kernel).
+    """`event_camera.frame_bin` as one fused Pallas kernel (`unroll` is ignored: the bin is one kernel).
 
     `interpret` runs it in Pallas's interpreter (CPU tests); `tile` overrides `tile_shape`.
     """

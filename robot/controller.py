@@ -45,6 +45,8 @@ class ControllerConfig:
     vibration_std: tuple[float, float] = dataclasses.field(default=(1.5, 4.0), metadata=rng(0.0, 1000.0))
     # EB2 CoS contact: |F_z| at the FT sensor above its free-space baseline, N
     contact_force: float = dataclasses.field(default=1.0, metadata=rng(0.0, 1000.0))
+    # the strict success rule of trial records: plug centre within this distance (m) of the target's centre
+    success_radius: float = dataclasses.field(default=0.004, metadata=rng(0.0, 1.0))
 
 
 def _xp(*arrays):

@@ -34,6 +34,7 @@ class DVSConfig:
     pool: str = dataclasses.field(default="blocks", metadata=choices("blocks", "crop"))
     out_size: int = dataclasses.field(default=80, metadata=rng(1, 4096))
     spike_saturation: float = dataclasses.field(default=60.0, metadata=rng(0.0, 1e4))
+    unroll: bool = True   # unroll the sub-sample scan (faster on XLA:CPU; rolled compiles faster)
 
 
 class DVSParams(NamedTuple):
@@ -139,20 +140,14 @@ def step(params: DVSParams, state: DVSState, key: jax.Array,
     return frame_bin(lambda frame: frame, params, state, key, log_frames)
 
 
-UNROLL: dict[str, bool | int] = {}  # sub-sample scan unroll per platform, where not the default (unrolled)
-
-
 def frame_bin(render: Callable, params: DVSParams, state: DVSState, key: jax.Array,
-              poses, unroll: bool | int | None = None) -> tuple[DVSState, jax.Array, jax.Array]:
+              poses, unroll: bool | int = True) -> tuple[DVSState, jax.Array, jax.Array]:
     """Render each sub-sample pose with `render(pose) -> f32[H, W]` and sense one bin, like `step`.
 
     Rendering happens inside the scan, so only one sub-sample frame per trial is live at a time.
-    `poses` is any pytree with a leading [n_sub] axis (e.g. robot.camera.Pose). `unroll=None` takes
-    `UNROLL` of the platform, unrolled by default: XLA:CPU runs a render inside a while loop ~4x
-    slower than unrolled (a rolled scan compiles faster; not yet timed on a GPU).
+    `poses` is any pytree with a leading [n_sub] axis (e.g. robot.camera.Pose). Unrolled by default
+    (`dvs.unroll` in configs/scene.toml): XLA:CPU runs a render inside a while loop ~4x slower.
     """
-    if unroll is None:
-        unroll = UNROLL.get(jax.default_backend(), True)
     n_sub = jax.tree_util.tree_leaves(poses)[0].shape[0]
     dt = params.bin_s / n_sub
 

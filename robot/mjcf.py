@@ -1,6 +1,7 @@
 """KUKA LBR iiwa 14 R820 arm, peg end effector, eye-in-hand camera and socketboard as an MJCF string.
 
-Everything is built programmatically from a validated `RobotConfig` (configs/robot.toml); the same
+Everything is built programmatically from a validated `RobotConfig` (configs/robot.toml) and the board and
+camera of the scene (configs/scene.toml, through `arm_board` and `arm_camera`); the same
 XML string feeds both physics backends (C MuJoCo and MJX). Units: metres, kilograms, radians in the
 model (degrees only in the config). World frame: z up, board top surface in z=0, the arm base at
 `arm.base_pos` (behind the board, -x side). Image convention (documented in docs/robot.md):
@@ -19,8 +20,9 @@ import math
 import numpy as np
 
 from neurojax.engine.config import choices, rng
+from robot.camera import RigConfig
+from robot.socketboard import SOCKETS, SceneConfig, socket_opening_mm
 
-SOCKETS: tuple[str, ...] = ("usb", "ethernet", "hdmi", "displayport")
 N_JOINTS = 7
 LOCKED_JOINT = 2  # 0-based index of the third joint, held fixed (paper, Real Robot footnote)
 
@@ -74,39 +76,31 @@ class ToolConfig:
 
 @dataclasses.dataclass(frozen=True)
 class CameraConfig:
-    """Pinhole camera used for the offset computation and the home height (robot/camera.py renders)."""
-    width: int = dataclasses.field(default=640, metadata=rng(1, 10000))
-    height: int = dataclasses.field(default=480, metadata=rng(1, 10000))
-    hfov_deg: float = dataclasses.field(default=60.0, metadata=rng(1.0, 170.0))
-    # lens height above the board at home, m; 0 = the largest at which the board fills the view
-    home_height: float = dataclasses.field(default=0.0, metadata=rng(0.0, 2.0))
+    """The pinhole camera as the mount and home pose need it (derived from the scene by `arm_camera`)."""
+    width: int
+    height: int
+    hfov_deg: float
+    home_height: float   # m, lens above the board at home
 
 
 @dataclasses.dataclass(frozen=True)
 class SocketConfig:
-    """One socket: kind, centre (world xy, m) and opening size (m, x by y)."""
-    kind: str = dataclasses.field(metadata=choices(*SOCKETS))
-    x: float = dataclasses.field(metadata=rng(-1.0, 1.0))
-    y: float = dataclasses.field(metadata=rng(-1.0, 1.0))
-    size: tuple[float, float] = dataclasses.field(default=(0.012, 0.0045), metadata=rng(0.001, 0.1))
-
-
-def _default_sockets() -> tuple[SocketConfig, ...]:
-    return (SocketConfig("usb", 0.025, -0.01875, (0.012, 0.0045)),
-            SocketConfig("ethernet", -0.025, -0.01875, (0.0117, 0.0138)),
-            SocketConfig("hdmi", -0.025, 0.01875, (0.014, 0.00455)),
-            SocketConfig("displayport", 0.025, 0.01875, (0.0161, 0.0048)))
+    """One socket: kind, centre (world xy, m) and opening size (m, x by y); derived by `arm_board`."""
+    kind: str
+    x: float
+    y: float
+    size: tuple[float, float]
 
 
 @dataclasses.dataclass(frozen=True)
 class BoardConfig:
-    """Socketboard plate (top face at z=0) and socket perimeters (rims) as collision geometry."""
-    size: tuple[float, float] = dataclasses.field(default=(0.110, 0.085), metadata=rng(0.01, 2.0))
-    centre: tuple[float, float] = dataclasses.field(default=(0.0, 0.0), metadata=rng(-1.0, 1.0))
-    thickness: float = dataclasses.field(default=0.01, metadata=rng(0.001, 0.1))
-    rim_width: float = dataclasses.field(default=0.002, metadata=rng(0.0001, 0.02))
-    rim_height: float = dataclasses.field(default=0.001, metadata=rng(0.0001, 0.02))
-    sockets: tuple[SocketConfig, ...] = dataclasses.field(default_factory=_default_sockets)
+    """Socketboard plate (top face at z=0) and socket perimeters (rims) as collision geometry (`arm_board`)."""
+    size: tuple[float, float]
+    centre: tuple[float, float]
+    thickness: float
+    rim_width: float
+    rim_height: float
+    sockets: tuple[SocketConfig, ...]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,15 +159,6 @@ def camera_offset(tool: ToolConfig, cam: CameraConfig) -> float:
     return tool.camera_offset if tool.camera_offset > 0 else min_camera_offset(tool, cam) + tool.camera_offset_margin
 
 
-def home_camera_height(board: BoardConfig, cam: CameraConfig) -> float:
-    """Lens height (m) above the board at home: configured, or the largest where the board fills the view."""
-    if cam.home_height > 0:
-        return cam.home_height
-    th = math.tan(math.radians(cam.hfov_deg) / 2)
-    tv = math.tan(math.radians(vfov_deg(cam)) / 2)
-    return min(board.size[0] / 2 / th, board.size[1] / 2 / tv)
-
-
 def view_half_extent(height: float, cam: CameraConfig) -> tuple[float, float]:
     """Half-width (x) and half-height (y) in metres of the board area seen from `height`."""
     return (height * math.tan(math.radians(cam.hfov_deg) / 2),
@@ -186,6 +171,33 @@ def socket_rects(board: BoardConfig) -> np.ndarray:
     for s in board.sockets:
         out[SOCKETS.index(s.kind)] = (s.x, s.y, s.size[0], s.size[1])
     return out
+
+
+def mm(x: float) -> float:
+    """Decimal millimetres to metres, correctly rounded (25.0 -> 0.025 exactly as the literal 0.025)."""
+    return float(f"{x!r}e-3")
+
+
+def arm_camera(rig: RigConfig) -> CameraConfig:
+    """The camera as the arm builder needs it: sensor size, horizontal FoV of the pinhole, home height."""
+    c = rig.camera
+    return CameraConfig(width=c.width, height=c.height,
+                             hfov_deg=math.degrees(2 * math.atan(c.width / 2 / c.focal_px)),
+                             home_height=mm(c.home_height_mm))
+
+
+def arm_board(scene: SceneConfig) -> BoardConfig:
+    """The board as collision geometry: plate, and each socket's opening with its rim, world metres."""
+    b = scene.board
+    if b.yaw_deg or any(s.rotation_deg for s in scene.sockets):
+        raise ValueError("scene.board.yaw_deg and scene.sockets[].rotation_deg must be 0 for the robot: "
+                         "its board and socket rims are axis-aligned")
+    sockets = tuple(SocketConfig(s.kind, mm(b.x_mm + s.x_mm), mm(b.y_mm + s.y_mm),
+                                      tuple(mm(v) for v in socket_opening_mm(s.kind)))
+                    for s in scene.sockets)
+    return BoardConfig(size=(mm(b.width_mm), mm(b.height_mm)), centre=(mm(b.x_mm), mm(b.y_mm)),
+                            thickness=mm(b.thickness_mm), rim_width=mm(b.rim_width_mm),
+                            rim_height=mm(b.rim_height_mm), sockets=sockets)
 
 
 def check_config(arm: ArmConfig, tool: ToolConfig, cam: CameraConfig, board: BoardConfig,
@@ -203,7 +215,7 @@ def check_config(arm: ArmConfig, tool: ToolConfig, cam: CameraConfig, board: Boa
     if tool.camera_offset > 0 and tool.camera_offset < min_camera_offset(tool, cam):
         raise ValueError(f"tool.camera_offset = {tool.camera_offset} m lets the peg into the view; "
                          f"the minimum is {min_camera_offset(tool, cam):.4f} m (or set 0 for auto)")
-    h = home_camera_height(board, cam)
+    h = cam.home_height
     if tip_depth(tool) - tool.lens_depth >= h:
         raise ValueError(f"the plug tip would be {tip_depth(tool) - tool.lens_depth:.3f} m below the lens "
                          f"but the lens is only {h:.3f} m above the board at home; shorten the peg "

@@ -77,6 +77,9 @@ class BoardConfig:
     outline_gap_mm: float = dataclasses.field(default=1.5, metadata=rng(0.0, 20.0))
     outline_reflectance: float = dataclasses.field(default=0.85, metadata=rng(0.0, 1.0))
     illumination: float = dataclasses.field(default=1.0, metadata=rng(0.0, 100.0))
+    thickness_mm: float = dataclasses.field(default=10.0, metadata=rng(1.0, 100.0))  # plate (physics)
+    rim_width_mm: float = dataclasses.field(default=2.0, metadata=rng(0.1, 20.0))    # socket perimeter (physics)
+    rim_height_mm: float = dataclasses.field(default=1.0, metadata=rng(0.1, 20.0))   # rim standing proud
 
 
 def _default_sockets() -> tuple[SocketConfig, ...]:
@@ -340,6 +343,13 @@ def socket_outlines(cfg: SceneConfig) -> np.ndarray:
         pts = box @ r.T + c
         out[SOCKETS.index(s.kind)] = pts * 1e-3
     return out
+
+
+def socket_opening_mm(kind: str) -> tuple[float, float]:
+    """Width and height (mm, board frame) of a socket kind's opening: the bounding box of its hull."""
+    hull = _socket_parts(kind)[0]
+    w, h = hull.max(0) - hull.min(0)
+    return float(w), float(h)
 
 
 def socket_centres(cfg: SceneConfig) -> np.ndarray:

@@ -1,5 +1,6 @@
 """Fused Pallas DVS-bin kernel (robot/camera_kernel.py), interpreted on CPU, against the XLA frame_bin."""
 import math
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -9,11 +10,12 @@ import pytest
 from robot import dvs
 from robot import camera as C
 from robot import camera_kernel as K
+from robot import event_camera as E
 from robot import socketboard as S
 
 SMALL = ["camera.width=96", "camera.height=64", "camera.focal_px=96"]
 TILE = (16, 16)
-_xla_bin = jax.jit(C.frame_bin)
+_xla_bin = jax.jit(partial(E.frame_bin, kernel="xla"))
 _kernel_bin = jax.jit(lambda *a: K.frame_bin(*a, interpret=True, tile=TILE))
 
 
@@ -27,7 +29,7 @@ def _tilted(pos, tilt_deg: float) -> C.Pose:
     """A pose at `pos` (metres) looking down, pitched by `tilt_deg` about the camera x axis (image top away)."""
     a = math.radians(tilt_deg)
     rx = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
-    return C.Pose(jnp.asarray(pos, jnp.float32), jnp.asarray(np.diag([1.0, -1.0, -1.0]) @ rx, jnp.float32))
+    return C.Pose(jnp.asarray(pos, jnp.float32), jnp.asarray(np.diag(C.MUJOCO_TO_CAMERA) @ rx, jnp.float32))
 
 
 def _at(poses: C.Pose, i: int) -> C.Pose:
@@ -85,7 +87,7 @@ def test_uniform_tiles_are_exact_and_cover_all_cases(rig):
         for i, j in zip(*np.nonzero(mask)):
             tile = pixels[i * th:(i + 1) * th, j * tw:(j + 1) * tw]
             assert (tile == value[i, j]).all(), (name, i, j)  # bit for bit, the same arithmetic
-        background = math.log(cfg.camera.background + C._EPS_I)
+        background = math.log(cfg.camera.background + C.EPS_I)
         seen |= {"skip" if mask.any() else "", "render" if not mask.all() else "",
                  "miss" if np.isclose(value[mask], background).any() else ""}
     assert {"skip", "render", "miss"} <= seen
@@ -108,13 +110,13 @@ def test_glare_turns_skip_off_and_odd_sizes_pad():
     assert K.tile_shape(C.make_camera(C.load_rig(overrides=["camera.height=44"]).camera)) == (8, 32)
 
 
-def test_camera_frame_bin_dispatch(monkeypatch):
-    monkeypatch.delenv("NEUROJAX_CAMERA_KERNEL", raising=False)
-    assert C.kernel_choice() == ("pallas" if jax.default_backend() == "gpu" else "xla")
-    monkeypatch.setenv("NEUROJAX_CAMERA_KERNEL", "xla")
-    assert C.kernel_choice() == "xla"
-    monkeypatch.setenv("NEUROJAX_CAMERA_KERNEL", "pallas")
-    assert C.kernel_choice() == "pallas"
-    monkeypatch.setenv("NEUROJAX_CAMERA_KERNEL", "cuda")
-    with pytest.raises(ValueError, match="valid"):
-        C.kernel_choice()
+def test_kernel_is_a_config_value_resolved_before_tracing(monkeypatch):
+    monkeypatch.setenv("NEUROJAX_CAMERA_KERNEL", "pallas")  # the environment plays no part
+    assert E.resolve_kernel("auto", "cpu") == "xla"
+    assert E.resolve_kernel("auto", "gpu") == "pallas"
+    assert E.resolve_kernel("pallas", "cpu") == "pallas-interpret"
+    assert E.resolve_kernel("xla", "gpu") == "xla"
+    with pytest.raises(ValueError, match="camera.kernel"):
+        E.resolve_kernel("cuda", "gpu")
+    with pytest.raises(ValueError, match="camera.kernel"):
+        C.load_rig(overrides=['camera.kernel="cuda"'])

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -239,3 +240,13 @@ def test_artefacts_drive_augment():
     assert a.dense_half == 3.0
     ys, xs = np.nonzero(cdata.augment(dense, quad, 7, 1)[0])
     assert np.ptp(ys) <= 6 and np.ptp(xs) <= 6
+
+
+def test_shipped_classifier_on_the_committed_views():
+    """Regression: the shipped fixed-point classifier on 64 committed views (development scene seeds,
+    tests/data/make_classifier_set.py) gives the recorded predictions, and they are right."""
+    z = np.load(Path(__file__).parent / "data" / "classifier_set.npz")
+    x = np.unpackbits(z["bits"], axis=-1, count=int(z["shape"][-1])).astype(bool).reshape(tuple(z["shape"]))
+    pred, _ = deploy.classify_batch(x)
+    np.testing.assert_array_equal(pred, z["predictions"])
+    assert np.mean(pred == z["labels"]) >= 0.95

@@ -7,6 +7,7 @@ import numpy as np
 
 from robot import dvs
 from robot import camera as C
+from robot import event_camera as E
 from robot import socketboard as S
 
 QUIET = ["dvs.shot_rate_hz=0.0", "dvs.leak_rate_hz=0.0"]
@@ -20,7 +21,7 @@ def _setup(overrides):
     return cfg, S.make_board(cfg.scene), cam, dvs.make_params(cfg.dvs, cam.height, cam.width), C.home_pose(cfg)
 
 
-_frame_bin = jax.jit(partial(C.frame_bin, unroll=False))
+_frame_bin = jax.jit(partial(E.frame_bin, kernel="xla", unroll=False))
 _render = jax.jit(C.render)
 
 

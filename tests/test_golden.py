@@ -14,8 +14,11 @@ LIF = [p for p in GOLDEN if p.name.startswith("lif")]
 DNF = [p for p in GOLDEN if p.name.startswith("dnf")]
 
 
-def test_golden_set_present():
-    assert len(GOLDEN) == 10 and len(EXTRA) == 7
+def test_golden_set_covers_every_neuron_model_and_both_numerics():
+    metas = [json.loads(str(np.load(p)["meta"])) for p in GOLDEN + EXTRA]
+    tags = {m["tag"] for m in metas}
+    assert tags == {"fixed_pt", "floating_pt"}
+    assert {"lif", "lifreset", "lifrefr", "dnf"} <= {p.name.split("_")[0].rstrip("0123456789") for p in GOLDEN + EXTRA}
 
 
 def test_extra_traces_reach_the_limits():

@@ -1,4 +1,6 @@
 """Network building, delays, batching, retracing and error messages."""
+from pathlib import Path
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -201,5 +203,14 @@ def test_missing_input_is_an_error():
         net.step(net.params, net.state, {})
 
 
-def test_public_names():
-    assert nj.LIF is LIF and nj.build is build
+def test_readme_example_runs():
+    """The README's "Use it" block, executed: a field driven by events fires, and the vmapped run batches trials."""
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    trace = scope["trace"]
+    assert trace["field.s"].shape == (100, 80, 80) and int(trace["field.s"].sum()) > 0
+    batch = scope["trials"](jax.numpy.stack([scope["events"]] * 2))
+    assert batch["field.s"].shape == (2, 100, 80, 80)
+    assert (batch["field.s"][0] == trace["field.s"]).all()

@@ -1,4 +1,4 @@
-"""Robot model, controller and physics env (issue 5 items 1-3, 6). Native backend; MJX check is slow."""
+"""Robot model, controller and physics env: geometry from the scene, home pose, actor directions, contact, MJX."""
 from __future__ import annotations
 
 import dataclasses
@@ -9,7 +9,9 @@ import pytest
 
 from robot import arm as A
 from robot import controller as ctl
+from robot import camera as C
 from robot import mjcf as iiwa
+from robot import socketboard as S
 
 
 @pytest.fixture(scope="module")
@@ -37,17 +39,18 @@ def test_fk_zero_pose_matches_published_lengths(arm):
 
 
 def test_home_pose_camera_over_board_peg_down(arm):
-    cfg = A.load_config()
+    rig = C.load_rig()
+    cam, board = iiwa.arm_camera(rig), iiwa.arm_board(rig.scene)
     k = A.forward_kinematics(arm, arm.home_q)
-    h = iiwa.home_camera_height(cfg.board, cfg.camera)
-    np.testing.assert_allclose(k.cam_pos, [*cfg.board.centre, h], atol=1e-4)
-    np.testing.assert_allclose(k.cam_mat, np.eye(3), atol=1e-4)       # MuJoCo frame: right=+x, up=+y
+    h = cam.home_height
+    np.testing.assert_allclose(k.cam_pos, [*board.centre, h], atol=1e-4)
+    np.testing.assert_allclose(k.cam_mat, np.diag(C.MUJOCO_TO_CAMERA), atol=1e-4)  # image right=+x, down=-y
     s, o = A.step_native(arm, A.reset(arm, np.random.default_rng(0)), np.zeros(5, int), np.zeros((10, 3)))
     np.testing.assert_allclose(o.cam_mat[0], np.diag([1.0, -1.0, -1.0]), atol=5e-2)  # robot.camera Pose.rot
     np.testing.assert_allclose(k.tip_mat[:, 2], [0, 0, -1], atol=1e-4)  # peg points down
     assert k.tip_pos[2] > 0.02                                           # above the board
-    hx, hy = iiwa.view_half_extent(h, cfg.camera)
-    assert hx <= cfg.board.size[0] / 2 + 1e-9 and hy <= cfg.board.size[1] / 2 + 1e-9  # board fills view
+    hx, hy = iiwa.view_half_extent(h, cam)
+    assert hx <= board.size[0] / 2 + 1e-9 and hy <= board.size[1] / 2 + 1e-9  # board fills view
     assert abs(arm.home_q[iiwa.LOCKED_JOINT]) < 1e-12
 
 
@@ -60,8 +63,9 @@ def test_home_pose_peg_aim_puts_peg_above_board_centre():
 
 def test_camera_offset_is_minimal_and_checked():
     cfg = A.load_config()
-    dmin = iiwa.min_camera_offset(cfg.tool, cfg.camera)
-    tv = math.tan(math.radians(iiwa.vfov_deg(cfg.camera)) / 2)
+    cam = iiwa.arm_camera(C.load_rig())
+    dmin = iiwa.min_camera_offset(cfg.tool, cam)
+    tv = math.tan(math.radians(iiwa.vfov_deg(cam)) / 2)
     depth = iiwa.tip_depth(cfg.tool) - cfg.tool.lens_depth
     assert dmin == pytest.approx(cfg.tool.plug_size[0] / 2 + depth * tv)  # plug tip on the frustum edge
     with pytest.raises(ValueError, match="peg into the view"):
@@ -142,9 +146,36 @@ def test_nan_is_flagged_bad_not_raised(arm, tmp_path, monkeypatch):
     assert s.bad
 
 
-def test_mjx_model_builds():
+def test_scene_moves_the_rendered_board_the_collision_board_and_the_success_zone_together():
+    """One owner of the geometry: moving a socket in the scene moves its rim, its success rectangle and
+    its render, and the arm's camera field of view is the scene camera's."""
+    rig = C.load_rig()
+    moved = dataclasses.replace(rig, scene=dataclasses.replace(rig.scene, sockets=tuple(
+        dataclasses.replace(s, x_mm=s.x_mm + 5.0) if s.kind == "usb" else s for s in rig.scene.sockets)))
+    a0, a1 = A.make_arm(A.load_config(), rig), A.make_arm(A.load_config(), moved)
+    usb = S.SOCKETS.index("usb")
+    np.testing.assert_allclose(np.asarray(a1.socket_rects)[usb, 0] - np.asarray(a0.socket_rects)[usb, 0], 0.005)
+    assert 'name="rim_usb_0"' in a1.xml and a1.xml != a0.xml
+    np.testing.assert_allclose(S.socket_centres(moved.scene)[usb], np.asarray(a1.socket_rects)[usb, :2])
+    assert tuple(np.asarray(a0.socket_rects)[usb, 2:] * 1e3) == pytest.approx(S.socket_opening_mm("usb"))
+    cam = iiwa.arm_camera(rig)
+    assert math.tan(math.radians(cam.hfov_deg) / 2) == pytest.approx(rig.camera.width / 2 / rig.camera.focal_px)
+    with pytest.raises(ValueError, match="yaw_deg"):
+        iiwa.arm_board(dataclasses.replace(rig.scene, board=dataclasses.replace(rig.scene.board, yaw_deg=5.0)))
+
+
+def test_mjx_model_matches_the_native_model_at_home():
+    """The MJX model is the native one: same sizes, and forward kinematics puts the plug tip at the same place."""
+    import jax
+    import jax.numpy as jnp
+    from mujoco import mjx
     arm = A.make_arm(A.load_config(overrides=['backend="mjx"']))
-    assert arm.mjx_model is not None
+    m = arm.mj_model
+    assert (arm.mjx_model.nq, arm.mjx_model.nv, arm.mjx_model.ngeom) == (m.nq, m.nv, m.ngeom)
+    d = mjx.make_data(arm.mjx_model).replace(qpos=jnp.asarray(arm.home_q, jnp.float32))
+    d = jax.jit(mjx.kinematics)(arm.mjx_model, d)
+    tip = A.forward_kinematics(arm, arm.home_q)
+    np.testing.assert_allclose(np.asarray(d.site_xpos[arm.spec.tip_site]), tip.tip_pos, atol=1e-5)
 
 
 @pytest.mark.slow

@@ -7,6 +7,7 @@ off the device-side summaries agree with `pipeline.timeline.timeline` on those s
 from __future__ import annotations
 
 import argparse
+import json
 
 import jax.numpy as jnp
 import numpy as np
@@ -139,6 +140,10 @@ def test_cli_home_scan_writes_table_plots_and_resumes(tmp_path, capsys):
     assert "point" in capsys.readouterr().out
     assert cli.main(argv + ["--resume"]) == 0       # nothing left to run
     assert len(sweep.read_records(tmp_path)) == 4
+    for name in ("meta.json", "scan.json"):
+        prov = json.loads((tmp_path / name).read_text())["provenance"]
+        assert {"git_commit", "config_sha256", "classifier_weights_sha256", "command"} <= set(prov)
+        assert set(prov["config_sha256"]) == {"configs/paper.toml", "configs/scene.toml"}
 
 
 @pytest.mark.slow
@@ -153,3 +158,4 @@ def test_robot_scan_tiny(tmp_path):
                             progress=False)
     assert len(table) == 2
     assert all(r["trials"] == 1 and 0 <= r["servo_success_rate"] <= 1 for r in table)
+    assert all(set(scan.ROBOT_METRICS) <= set(r) and set(r["by_target"]) == {"usb"} for r in table)

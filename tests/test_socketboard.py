@@ -133,7 +133,7 @@ def _render_reference(board, cam, pose):
     for g in range(board.glare_amp.shape[0]):
         r2 = (x - board.glare_xy[g, 0]) ** 2 + (y - board.glare_xy[g, 1]) ** 2
         shade = shade + board.glare_amp[g] * jnp.exp(-0.5 * r2 / board.glare_sigma[g] ** 2)
-    return jnp.log(jnp.where(hit, board.illum * shade, cam.background) + C._EPS_I)
+    return jnp.log(jnp.where(hit, board.illum * shade, cam.background) + C.EPS_I)
 
 
 def _turned(pose, tilt_deg=0.0, yaw_deg=0.0, roll_deg=0.0, shift_mm=(0.0, 0.0, 0.0)):

@@ -243,3 +243,40 @@ def test_progress_on_a_tty_redraws_one_line(tmp_path):
     sweep.run_sweep(_run_chunk(), _items(7), tmp_path, 3, False, KEY, stream=stream)
     text = stream.getvalue()
     assert text.count("\r") == 4 and text.endswith("\n") and text.count("\n") == 1
+
+
+def test_resume_with_nothing_to_resume_says_so(tmp_path):
+    with pytest.raises(sweep.SweepError, match="holds no sweep to resume"):
+        _sweep(tmp_path / "empty", _run_chunk(), resume=True)
+    assert not (tmp_path / "empty" / sweep.META).exists()
+
+
+def test_interrupt_says_how_much_is_recorded_and_reraises(tmp_path):
+    def run(chunk):
+        if chunk[0]["trial"] >= 6:
+            raise KeyboardInterrupt
+        return [_result(it) for it in chunk]
+
+    stream = io.StringIO()
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run_sweep(run, _items(), tmp_path, 3, False, KEY, stream=stream)
+    assert stream.getvalue().splitlines()[-1] == f"interrupted: 6 of 10 recorded in {tmp_path}; rerun with --resume"
+
+
+def test_cli_exits_130_on_interrupt(monkeypatch):
+    from neurojax import cli
+    from neurojax.cli import report
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report, "main", interrupted)
+    assert cli.main(["report", "somewhere"]) == 130
+
+
+def test_contact_scatter_draws_circles(tmp_path):
+    recs = [{"success": True, "contact_x_mm": 1.0, "contact_y_mm": 0.5}]
+    square = [[[-5, -5], [5, -5], [5, 5], [-5, 5]]]
+    path = plots_sweep.contact_scatter(recs, square, tmp_path / "c.png", zones=square, zone_label="perimeter",
+                                       outline_label="outline", circles=[[0.0, 0.0, 4.0]], circle_label="4 mm")
+    assert _png(path)

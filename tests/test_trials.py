@@ -108,3 +108,59 @@ def test_items_and_overrides():
         cmd.make_items(2, "vga", 0, ("usb",))
     assert cmd.Overrides.route(["camera.width=160", "robot.controller.speed_z=0.1", "actor.z_radius=3"]) == (
         cmd.Overrides(("actor.z_radius=3",), ("controller.speed_z=0.1",), ("camera.width=160",)))
+
+
+def _contact_log(loop, xy_m, socket: int, step: int = 3) -> trial.StepLog:
+    """A one-trial StepLog with no spikes that touches the board at `xy_m` (world, m) at `step`."""
+    T, nbytes = loop.steps, (sum(loop.sizes) + 7) // 8
+    tip = np.full((1, T, 3), np.nan)
+    tip[0, step] = (xy_m[0], xy_m[1], 0.0)
+    contact, sock, active = np.zeros((1, T), bool), np.full((1, T), -1, np.int32), np.zeros((1, T), bool)
+    contact[0, step], sock[0, step], active[0, :step + 1] = True, socket, True
+    return trial.StepLog(np.zeros((1, T, nbytes), np.uint8), tip, contact, sock, np.zeros((1, T), bool), active)
+
+
+def test_three_success_rules_at_known_contact_points(loop):
+    """Contacts at known offsets from the usb socket pass the perimeter, outline and 4 mm rules or not."""
+    from robot import controller, socketboard
+    rects = np.asarray(loop.arm.socket_rects, np.float64)
+    usb = socketboard.SOCKETS.index("usb")
+    centre = rects[usb, :2]
+    outline_half = np.ptp(socketboard.socket_outlines(loop.rig.scene)[usb], axis=0) / 2
+    radius = loop.arm.spec.ctrl.success_radius
+    assert radius == pytest.approx(0.004), "configs/robot.toml: controller.success_radius"
+    assert outline_half[0] > radius + 1e-3, "the test needs a usb outline wider than the radius"
+    cases = [((0.002, 0.002), (True, True, True)),                        # near the centre: every rule
+             ((outline_half[0] - 5e-4, 0.0), (True, True, False)),        # in the outline, beyond 4 mm
+             ((outline_half[0] + 1e-3, 0.0), (True, False, False)),       # footprint on the rim only
+             ((0.0, -0.03), (False, False, False))]                       # off the board's sockets
+    for (dx, dy), want in cases:
+        xy = centre + (dx, dy)
+        sock = int(controller.socket_under(rects, xy, np.array(loop.arm.spec.plug_half_xy), loop.arm.spec.rim))
+        rec = trial.record(loop, _contact_log(loop, xy, sock), 0, "usb")
+        got = (rec["success"], rec["success_outline"], rec["success_4mm"])
+        assert got == want, f"contact at {dx * 1e3:+.1f}, {dy * 1e3:+.1f} mm from the usb centre"
+        assert rec["offset_mm"] == pytest.approx(np.hypot(dx, dy) * 1e3)
+
+
+def test_summary_has_every_rule_overall_and_per_target(tmp_path, loop):
+    """Synthetic records: the three rules' rates and intervals, offset of the paper-rule successes, by target."""
+    rows = [(True, True, True, 2.0), (True, True, False, 6.0), (True, False, False, 10.0), (False, False, False, 30.0)]
+    recs = [{"trial": k, "seed": k, "target": ("usb", "hdmi")[k % 2], "success": s, "success_outline": o,
+             "success_4mm": m, "contact": True, "contact_socket": "", "contact_x_mm": 0.0, "contact_y_mm": 0.0,
+             "offset_mm": off, "time_to_contact_s": 10.0, "n_classifications": 2, "n_correct": 1, "bad": False,
+             "energy_mj": float("nan")} for k, (s, o, m, off) in enumerate(rows)]
+    s = cmd.summarize(recs)
+    assert [s[k]["value"] for k in cmd.SUCCESS_RULES] == [0.75, 0.5, 0.25]
+    assert all(s[k]["n"] == 4 and len(s[k]["ci95"]) == 2 for k in cmd.SUCCESS_RULES)
+    assert s["offset_success_mm"]["value"] == pytest.approx(6.0) and s["offset_success_mm"]["n"] == 3
+    assert s["mean_offset_mm"]["value"] == pytest.approx(12.0)
+    assert s["by_target"]["usb"]["servo_success_rate"]["value"] == 1.0
+    assert s["by_target"]["hdmi"]["servo_success_rate_4mm"]["value"] == 0.0
+    assert s["by_target"]["hdmi"]["servo_success_rate_outline"]["value"] == 0.5
+    text = cmd.format_table(s)
+    assert "servo_success_rate_outline" in text and "offset_success_mm" in text
+    paths = cmd.plots(recs, loop, tmp_path)
+    assert all(p.is_file() and p.read_bytes()[:4] == b"\x89PNG" for p in paths)
+    circles = cmd.success_circles(loop.arm)
+    assert np.allclose(circles[:, :2], np.asarray(loop.arm.socket_rects)[:, :2] * 1e3) and np.all(circles[:, 2] == 4.0)

@@ -90,13 +90,37 @@ def test_write_tuned_config(tmp_path):
             "relational.gate_radius": radius, "nsm.cod_to_selective": -90}
     path = nt.write_tuned_config(best, tmp_path / "tuned.toml", header="# test")
     text = path.read_text()
-    assert "to_selective = -35   # tuned: was -20; Weight Values" in text
-    assert "vth = 14 }" in text and "tuned: was 10" in text
-    assert "cod_to_selective = -90   # tuned: was -120" in text
-    assert text.count("tuned: was") == 3          # gate_radius kept its value: untouched
+    assert text.startswith("# test\nextends = \"paper.toml\"\n")
+    assert "[inhibitor]\nto_selective = -35  # tuned: was -20" in text
+    assert "[classifier.readout.neuron]\nvth = 14  # tuned: was 10" in text
+    assert "[nsm]\ncod_to_selective = -90  # tuned: was -120" in text
+    assert text.count("tuned: was") == 3 and "gate_radius" not in text   # kept its value: not listed
     cfg = load_config(path)
     assert cfg == load_config(None, [f"{k}={v}" for k, v in best.items()])
     assert nt.config_values(nt.parse_space(["inhibitor.to_selective=-60:-5"])) == {"inhibitor.to_selective": -20}
+
+
+def test_shipped_tuned_config_extends_paper_and_lists_only_its_changes():
+    from neurojax.engine import config as nconfig
+    from neurojax.paper import load_config
+    text = (nconfig.config_dir() / "tuned.toml").read_text()
+    assert 'extends = "paper.toml"' in text
+    tuned = load_config(nconfig.config_dir() / "tuned.toml")
+    changes = [line.split("=")[0].strip() for line in text.splitlines() if "# tuned: was" in line]
+    assert len(changes) == 4
+    assert tuned != load_config(None) and tuned.tracking == load_config(None).tracking   # the rest is paper.toml's
+
+
+def test_extends_cycle_and_missing_base_are_named(tmp_path):
+    from neurojax.engine import config as nconfig
+    from neurojax.paper import load_config
+    (tmp_path / "a.toml").write_text('extends = "b.toml"\n')
+    (tmp_path / "b.toml").write_text('extends = "a.toml"\n')
+    with pytest.raises(nconfig.ConfigError, match="cycle"):
+        load_config(tmp_path / "a.toml")
+    (tmp_path / "c.toml").write_text('extends = "nowhere.toml"\n')
+    with pytest.raises(FileNotFoundError, match="nowhere.toml"):
+        load_config(tmp_path / "c.toml")
 
 
 def test_cli_validates_before_running(tmp_path, capsys):

@@ -9,10 +9,14 @@ from pathlib import Path
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, type=Path, help="folder for the PNGs and camera_summary.json")
     parser.add_argument("--config", type=Path, default=None, help="scene TOML (default configs/scene.toml)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a config value, e.g. --set dvs.c_on=0.3 (repeatable)")
+    parser.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="override config values, e.g. --set dvs.c_on=0.3 camera.focal_px=600")
     parser.add_argument("--seed", type=int, default=0, help="PRNG seed (tremor phase, mismatch, noise)")
     parser.add_argument("--bins", type=int, default=5, help="number of 20 ms event bins")
+    parser.add_argument("--overwrite", action="store_true", help="replace the outputs of an earlier run in --out")
+
+
+OUTPUTS = ("board.png", "events_full.png", "events_80.png", "camera_summary.json")
 
 
 def _save_pngs(out: Path, board_img, full, small, boxes, names) -> None:
@@ -31,15 +35,18 @@ def _save_pngs(out: Path, board_img, full, small, boxes, names) -> None:
     ax.axis("off")
     fig.savefig(out / "board.png", bbox_inches="tight")
     plt.close(fig)
-    for name, frames, title in (("events_full.png", full, "events per pixel, 640x480"),
-                                ("events_80.png", small, "input spikes, 80x80")):
+    strips = (("events_full.png", full, "events per pixel, 640x480", "events per pixel (4 = 4 or more)"),
+              ("events_80.png", small, "input spikes, 80x80", "spike (1) or none (0)"))
+    for name, frames, title, unit in strips:
         n = len(frames)
         fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 2.8), dpi=120, squeeze=False)
         for i, (a, f) in enumerate(zip(axes[0], frames)):
-            a.imshow(np.minimum(f, 4) if f.dtype != bool else f, cmap="gray_r", interpolation="nearest")
-            a.set_title(f"bin {i} ({int(f.sum())})", fontsize=8)
+            im = a.imshow(np.minimum(f, 4) if f.dtype != bool else f, cmap="gray_r", interpolation="nearest",
+                          vmin=0, vmax=4 if f.dtype != bool else 1)
+            a.set_title(f"bin {i} ({int(f.sum())} in all)", fontsize=8)
             a.axis("off")
-        fig.suptitle(title, fontsize=9)
+        fig.colorbar(im, ax=axes[0].tolist(), label=unit, shrink=0.8)
+        fig.suptitle(f"{title}, one 20 ms bin each", fontsize=9)
         fig.savefig(out / name, bbox_inches="tight")
         plt.close(fig)
 
@@ -49,11 +56,16 @@ def main(args: argparse.Namespace) -> int:
     import jax.numpy as jnp
     import numpy as np
 
-    from robot import dvs
-    from robot import camera, socketboard
+    from functools import partial
+
+    from robot import camera, dvs, event_camera, socketboard
+
+    from neurojax.cli.paths import check_dir
+    from neurojax.cli.progress import Progress
 
     if args.bins < 1:
         raise ValueError(f"--bins must be at least 1, got {args.bins}")
+    check_dir(args.out, OUTPUTS, args.overwrite)
     cfg = camera.load_rig(args.config, args.set)
     board = socketboard.make_board(cfg.scene)
     cam = camera.make_camera(cfg.camera)
@@ -64,14 +76,17 @@ def main(args: argparse.Namespace) -> int:
     render = jax.jit(camera.render)
     start = jax.tree.map(lambda a: a[0], camera.tremor_poses(home, tremor, jnp.zeros(1)))
     state = dvs.init(key_init, params, render(board, cam, start))
-    frame_bin = jax.jit(camera.frame_bin)
+    frame_bin = jax.jit(partial(event_camera.frame_bin, kernel=event_camera.resolve_kernel(cfg.camera.kernel),
+                                unroll=cfg.dvs.unroll))
     bin_s, n_sub = cfg.dvs.bin_ms * 1e-3, cfg.dvs.n_sub
     full, small = [], []
-    for b in range(args.bins):
-        poses = camera.tremor_poses(home, tremor, camera.bin_times(jnp.float32(b * bin_s), n_sub, bin_s))
-        state, counts, spikes = frame_bin(board, cam, params, state, jax.random.fold_in(key_bins, b), poses)
-        full.append(np.asarray(counts))
-        small.append(np.asarray(spikes))
+    with Progress(args.bins, "bins", "camera") as bar:
+        for b in range(args.bins):
+            poses = camera.tremor_poses(home, tremor, camera.bin_times(jnp.float32(b * bin_s), n_sub, bin_s))
+            state, counts, spikes = frame_bin(board, cam, params, state, jax.random.fold_in(key_bins, b), poses)
+            full.append(np.asarray(counts))
+            small.append(np.asarray(spikes))
+            bar.update()
     boxes = camera.socket_boxes(cfg, cam, home)
     total = np.sum(full, axis=0)
     per_socket = {}
@@ -93,5 +108,5 @@ def main(args: argparse.Namespace) -> int:
     for name, n in per_socket.items():
         print(f"{name:12s} {n:9d} events in {args.bins} bins")
     print(f"usb/ethernet event ratio: {ratio:.2f}")
-    print(f"wrote {args.out}/board.png, events_full.png, events_80.png, camera_summary.json")
+    print(f"outputs in {args.out}: {', '.join(OUTPUTS)}")
     return 0

@@ -9,11 +9,26 @@ from pathlib import Path
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="folder for summary.json and confusion.png")
     p.add_argument("--config", type=Path, default=None, help="classifier TOML (default configs/classifier.toml)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config value")
+    p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
+                   help="override config values, e.g. --set data.bins=20 eval.batch=64")
     p.add_argument("--weights", type=Path, default=None, help="weights .npz (default the shipped one)")
     p.add_argument("--seed", type=int, default=None, help="held-out seed (scene seeds 1e8 + seed * 1e6 + i)")
     p.add_argument("--n-test", type=int, default=None, help="held-out samples, 4 per scene")
     p.add_argument("--cache", type=Path, default=None, help="folder to memoise generated scenes in")
+    p.add_argument("--overwrite", action="store_true", help="replace the outputs of an earlier run in --out")
+
+
+OUTPUTS = ("summary.json", "confusion.png")
+
+
+def _in_slices(f, x, size: int, bar) -> list:
+    """f on x in slices of `size` samples, each slice counted on `bar`. `size` is a multiple of f's
+    batch, so each batch holds the same samples as one call on all of x."""
+    parts = []
+    for i in range(0, len(x), size):
+        parts.append(f(x[i:i + size]))
+        bar.update(len(x[i:i + size]))
+    return parts
 
 
 def _confusion_png(path: Path, conf, names, title: str) -> None:
@@ -43,6 +58,8 @@ def main(args) -> int:
 
     import numpy as np
 
+    from neurojax.cli.paths import check_dir
+    from neurojax.cli.progress import Progress
     from neurojax.experiments.classifier import config as cconfig
     from neurojax.paper.classifier import deploy
     from neurojax.experiments.classifier import train
@@ -53,20 +70,29 @@ def main(args) -> int:
         if val is not None:
             sets.append(f"{key}={val}")
     if args.cache is not None:
-        sets.append(f'train.cache_dir="{args.cache}"')
+        check_dir(args.cache, flag="--cache")
+        sets.append(f"train.cache_dir={json.dumps(str(args.cache))}")
     weights = deploy.load_weights(args.weights)
     cfg = cconfig.load_config(args.config, sets)
+    check_dir(args.out, OUTPUTS, args.overwrite)
     if weights.meta.get("bins") and weights.meta["bins"] != cfg.data.bins:
         print(f"note: weights were trained with {weights.meta['bins']} bins, evaluating with {cfg.data.bins}")
     t0 = time.time()
-    x, y = train.make_test_data(cfg)
+    with Progress(len(train.eval_seeds(cfg)), "scenes", "eval-classifier: sensing") as bar:
+        x, y = train.make_test_data(cfg, on_chunk=bar.update)
     t_data = time.time() - t0
     t0 = time.time()
-    pred_fixed, counts_fixed = deploy.classify_batch(x, args.weights, cfg.eval.batch)
+    with Progress(len(x), "samples", "eval-classifier: fixed-point network") as bar:
+        parts = _in_slices(lambda xs: deploy.classify_batch(xs, args.weights, cfg.eval.batch), x,
+                           4 * cfg.eval.batch, bar)
+    pred_fixed = np.concatenate([p for p, _ in parts])
+    counts_fixed = np.concatenate([c for _, c in parts])
     t_fixed = time.time() - t0
     fcfg = dataclasses.replace(weights.model, quant_aware=False)
     fcfg_all = dataclasses.replace(cfg, model=fcfg)
-    counts_float = train.predict_float(fcfg_all, deploy.float_params(weights), x)
+    fparams = deploy.float_params(weights)
+    with Progress(len(x), "samples", "eval-classifier: float network") as bar:
+        counts_float = np.concatenate(_in_slices(lambda xs: train.predict_float(fcfg_all, fparams, xs), x, 256, bar))
     pred_float = np.argmax(counts_float, 1)
     k = len(SOCKETS)
     conf = np.zeros((k, k), np.int64)
@@ -96,5 +122,5 @@ def main(args) -> int:
                    f"held-out n={len(x)}, fixed acc {summary['accuracy_fixed']:.3f}")
     print(f"accuracy fixed {summary['accuracy_fixed']:.4f}  float {summary['accuracy_float']:.4f}  "
           f"(n = {len(x)}); winner spikes {summary['winner_spikes_mean']:.1f} per {cfg.data.bins} bins")
-    print(f"wrote {args.out}/summary.json, confusion.png")
+    print(f"outputs in {args.out}: {', '.join(OUTPUTS)}")
     return 0

@@ -13,12 +13,19 @@ import numpy as np
 
 def add_arguments(p) -> None:
     p.add_argument("--config", help="pipeline config TOML (default configs/paper.toml)")
+    p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
+                   help="override pipeline config values, e.g. --set relational.gate_radius=7")
     p.add_argument("--demo", action="store_true", help="report the built-in paper-like demo network instead")
     p.add_argument("--hardware", default="loihi2", help="preset name (loihi2, loihi1) or TOML path")
-    p.add_argument("--set", action="append", default=[], help="hardware override, e.g. mapping.blocksum=\"dense\"")
+    p.add_argument("--hw-set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
+                   help='override hardware values, e.g. --hw-set mapping.blocksum="dense"')
     p.add_argument("--from-run", metavar="DIR", help="folder with traces.npz of recorded spikes")
     p.add_argument("--out", metavar="DIR", help="write DIR/summary.json and DIR/report.json")
+    p.add_argument("--overwrite", action="store_true", help="replace the outputs of an earlier report in --out")
     p.add_argument("--kernel", type=int, default=25, help="demo DNF kernel size (25 or 3)")
+
+
+OUTPUTS = ("summary.json", "report.json")
 
 
 def load_spikes(run_dir: str | Path) -> dict[str, np.ndarray]:
@@ -36,14 +43,19 @@ def _network(args):
         from neurojax.loihi.demo import demo_network
         return demo_network(kernel=args.kernel), f"built-in demo network (kernel {args.kernel})"
     from neurojax.paper import build_pipeline, load_config
-    cfg = load_config(args.config)
+    cfg = load_config(args.config, args.set)
     return build_pipeline(cfg).net, f"the paper's pipeline ({args.config or 'configs/paper.toml'})"
 
 
 def main(args) -> int:
+    from neurojax.cli.paths import check_dir
     from neurojax.loihi import format_report, load_hardware, report, sources
 
-    hw = load_hardware(args.hardware, tuple(args.set))
+    if args.demo and args.set:
+        raise ValueError("--set changes the pipeline config; the --demo network has none (use --hw-set for hardware)")
+    if args.out:
+        check_dir(args.out, OUTPUTS, args.overwrite)
+    hw = load_hardware(args.hardware, tuple(args.hw_set))
     net, what = _network(args)
     spikes = load_spikes(args.from_run) if args.from_run else None
     r = report(net, spikes, hw)

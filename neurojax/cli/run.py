@@ -7,22 +7,36 @@ from pathlib import Path
 
 def add_arguments(p) -> None:
     p.add_argument("--config", type=Path, default=None, help="pipeline TOML (default configs/paper.toml)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config value")
-    p.add_argument("--target", default=None, help="desired socket: usb, ethernet, hdmi, displayport")
-    p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--steps", type=int, default=None)
-    p.add_argument("--numerics", choices=["fixed", "float"], default=None)
+    p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
+                   help="override config values, e.g. --set selective.kernel.amp_exc=7 run.peak_min=12")
+    p.add_argument("--target", default=None,
+                   help="desired socket: usb, ethernet, hdmi, displayport (default: the config's run.target)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="PRNG seed of the camera's tremor, mismatch and noise (default: the config's run.seed)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="time steps of 20 ms to simulate (default: the config's run.steps)")
+    p.add_argument("--numerics", choices=["fixed", "float"], default=None,
+                   help="Loihi fixed point or Lava's floating-point model (default: the config's run.numerics)")
     p.add_argument("--out", type=Path, default=Path("runs/home"), help="output folder")
+    p.add_argument("--overwrite", action="store_true", help="replace the outputs of an earlier run in --out")
 
 
 def main(args) -> int:
+    from neurojax.cli.paths import check_dir
+    from neurojax.cli.progress import Progress
     from neurojax.experiments import home_pose as home
+    from neurojax.experiments import provenance
     from neurojax.paper import load_config
 
     overrides = list(args.set) + [f"run.{k}={json.dumps(v)}" for k, v in
                                   (("target", args.target), ("seed", args.seed), ("steps", args.steps),
                                    ("numerics", args.numerics)) if v is not None]
     cfg = load_config(args.config, overrides)
-    result = home.run_and_report(cfg, args.out)
+    if cfg.run.steps < 1:
+        raise ValueError(f"--steps must be at least 1, got {cfg.run.steps}")
+    check_dir(args.out, home.OUTPUTS, args.overwrite)
+    with Progress(cfg.run.steps, "steps", "run") as bar:
+        result = home.run_and_report(cfg, args.out, on_step=bar.set)
+    provenance.write(args.out / "summary.json", provenance.home_run(cfg, args.config, args.set))
     print(result["text"])
     return 0

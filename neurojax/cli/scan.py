@@ -17,7 +17,8 @@ def add_arguments(p) -> None:
     p.add_argument("--points", type=int, default=0, help="number of random points")
     p.add_argument("--scan-seed", type=int, default=0, help="seed of the random points")
     p.add_argument("--trials", type=int, default=2, help="trial seeds per point (seed .. seed + trials - 1)")
-    p.add_argument("--seed", type=int, default=0, help="first trial seed")
+    p.add_argument("--seed", type=int, default=0,
+                   help="first trial seed; development seeds only (0 <= seed < 1,000,000: docs/trials.md)")
     p.add_argument("--targets", default="all", help="comma-separated targets per seed, or all (the four sockets)")
     p.add_argument("--steps", type=int, default=300, help="home mode: steps per trial")
     p.add_argument("--time-limit", type=float, default=60.0, metavar="SECONDS", help="robot mode: per trial")
@@ -28,17 +29,20 @@ def add_arguments(p) -> None:
     p.add_argument("--rig", choices=["auto", "cpu", "full"], default="auto",
                    help="camera/DVS rig: full = configs/scene.toml, cpu = neurojax.experiments.closed_loop.CPU_RIG; auto: full "
                         "for home, as `neurojax trials` for robot")
-    p.add_argument("--numerics", choices=["fixed", "float"], default=None)
+    p.add_argument("--numerics", choices=["fixed", "float"], default=None,
+                   help="Loihi fixed point or Lava's floating-point model (default: the config's run.numerics)")
     p.add_argument("--backend", choices=["auto", "mjx", "native"], default="auto", help="robot mode")
     p.add_argument("--energy-steps", type=int, default=30,
                    help="home mode: Loihi energy costed on ~N sampled steps per trial (0: off)")
     p.add_argument("--energy", action="store_true", help="robot mode: Loihi energy per trial (slow)")
     p.add_argument("--out", type=Path, default=Path("runs/scan"), help="output folder")
     p.add_argument("--resume", action="store_true", help="continue the scan recorded in --out")
+    p.add_argument("--allow-provenance-change", action="store_true",
+                   help="with --resume: continue although the commit, a config or the classifier weights changed")
 
 
 def _targets(text: str) -> list[str]:
-    from neurojax.paper.wiring import CLASSES
+    from neurojax.paper.config import CLASSES
     if text == "all":
         return list(CLASSES)
     out = [t.strip() for t in text.split(",") if t.strip()]
@@ -48,14 +52,29 @@ def _targets(text: str) -> list[str]:
     return out
 
 
+def provenance(args) -> dict:
+    """`provenance.collect` of a scan: the pipeline and scene configs (robot mode: the robot's too),
+    the classifier weights of the pipeline config with the fixed `--set`s, and those `--set`s."""
+    from neurojax.experiments import provenance as prov
+    from neurojax.experiments.trials import Overrides
+    from neurojax.paper import load_config
+    weights = load_config(args.config, list(Overrides.route(args.set).pipeline)).classifier.weights
+    configs = {"paper.toml": args.config, "scene.toml": None, **({"robot.toml": None} if args.mode == "robot" else {})}
+    return prov.collect(configs, weights, list(args.set))
+
+
 def main(args) -> int:
+    from neurojax.experiments.seeds import check_development_seeds
     from neurojax.sweeps import scan, store as sweep
 
     if args.trials < 1:
         raise ValueError(f"--trials must be >= 1, got {args.trials}")
+    seeds = list(range(args.seed, args.seed + args.trials))
+    check_development_seeds(seeds, f"neurojax scan --seed {args.seed} --trials {args.trials}")
     keys, points = scan.make_points(args.grid, args.random, args.points, args.scan_seed)
     targets = _targets(args.targets)
-    seeds = list(range(args.seed, args.seed + args.trials))
+    prov = provenance(args)
+    sweep.check_resumable(args.out, args.resume, prov, args.allow_provenance_change)   # before any events or jit
     meta = {"mode": args.mode, "keys": keys, "config": str(args.config), "set": list(args.set),
             "seeds": seeds, "targets": targets, "rig": args.rig, "numerics": args.numerics}
     args.out.mkdir(parents=True, exist_ok=True)
@@ -106,10 +125,11 @@ def main(args) -> int:
         run_chunk = scan.robot_chunk_runner(keys, build_loop, seeds, targets, args.energy, timing)
         metrics = scan.ROBOT_METRICS
     table = sweep.run_sweep(run_chunk, items, args.out, chunk_size=args.chunk, resume=args.resume,
-                            key_fields=("point",), meta=meta, unit="points")
+                            key_fields=("point",), meta=meta, unit="points", provenance=prov,
+                            allow_provenance_change=args.allow_provenance_change)
     table = sorted(table, key=lambda r: r["point"])
     plots = scan.plot_scan(table, keys, metrics, args.out, random=bool(args.random))
-    summary = {"meta": meta, "timing": timing.as_dict(), "n_points": len(table)}
+    summary = {"meta": meta, "timing": timing.as_dict(), "n_points": len(table), "provenance": prov}
     (args.out / "scan.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(scan.format_table(table, keys, metrics))
     t = timing.as_dict()

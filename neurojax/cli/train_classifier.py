@@ -9,17 +9,21 @@ from pathlib import Path
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, default=None, help="classifier TOML (default configs/classifier.toml)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config value, e.g. --set data.bins=20 (repeatable)")
+    p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
+                   help="override config values, e.g. --set data.bins=20 train.lr=5e-4")
     p.add_argument("--seed", type=int, default=None, help="training seed (scenes, init, batch order)")
     p.add_argument("--epochs", type=int, default=None, help="epochs (default from the config)")
     p.add_argument("--n-train", type=int, default=None, help="training samples, 4 per scene")
     p.add_argument("--cache", type=Path, default=None, help="folder to memoise generated scenes in")
     p.add_argument("--out", type=Path, default=None,
-                   help="weights .npz to write (default: classifier.npz in the working directory; the shipped weights are never overwritten)")
+                   help="weights .npz to write (default: classifier.npz in the working directory; the shipped "
+                        "weights are never overwritten)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
 
 
 def main(args) -> int:
+    from neurojax.cli.paths import check_dir, check_file
+    from neurojax.cli.progress import Progress
     from neurojax.experiments.classifier import config as cconfig
     from neurojax.paper.classifier import deploy
     from neurojax.experiments.classifier import train
@@ -29,20 +33,32 @@ def main(args) -> int:
         if val is not None:
             sets.append(f"{key}={val}")
     if args.cache is not None:
-        sets.append(f'train.cache_dir="{args.cache}"')
+        check_dir(args.cache, flag="--cache")
+        sets.append(f"train.cache_dir={json.dumps(str(args.cache))}")
     cfg = cconfig.load_config(args.config, sets)
-    out = output_path(args.out)
+    out = check_file(output_path(args.out), args.overwrite)
     print(f"weights will be written to {out}", flush=True)
     t0 = time.time()
-    x, y = train.make_train_data(cfg)
+    with Progress(-(-cfg.train.n_train // 4), "scenes", "train-classifier: sensing") as bar:
+        x, y = train.make_train_data(cfg, on_chunk=bar.update)
     t_data = time.time() - t0
     print(f"generated {len(x)} training samples ({x.shape[1]} bins) in {t_data:.0f} s", flush=True)
+    saved: list[int] = []
+    epochs = Progress(cfg.train.epochs, "epochs", "train-classifier: training")
 
     def save(params, hist):
         meta = _meta(cfg, sets, len(x), t_data, hist)
         deploy.save(deploy.export(params, cfg.model, meta), out)
+        saved.append(len(hist))
+        epochs.update()
 
-    params, hist = train.train(cfg, x, y, log=lambda s: print(s, flush=True), on_epoch=save)
+    try:
+        with epochs:
+            params, hist = train.train(cfg, x, y, log=epochs.print, on_epoch=save)
+    except KeyboardInterrupt:
+        kept = (f"epoch {saved[-1]} of {cfg.train.epochs} is saved in {out}" if saved
+                else "no epoch finished, nothing saved")
+        raise KeyboardInterrupt(f"interrupted: {kept}") from None
     weights = deploy.load_weights(out)
     print(f"vth (per-layer scales): {list(weights.vth)}")
     print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB)")

@@ -12,7 +12,8 @@ def add_arguments(p) -> None:
     p.add_argument("--seed", type=int, default=0, help="trial k uses seed + k")
     p.add_argument("--backend", choices=["auto", "mjx", "native"], default="auto",
                    help="auto: mjx if a GPU is present, else native (C MuJoCo)")
-    p.add_argument("--numerics", choices=["fixed", "float"], default=None)
+    p.add_argument("--numerics", choices=["fixed", "float"], default=None,
+                   help="Loihi fixed point or Lava's floating-point model (default: the config's run.numerics)")
     p.add_argument("--time-limit", type=float, default=60.0, metavar="SECONDS", help="per trial (simulated s)")
     p.add_argument("--config", type=Path, default=None, help="pipeline TOML (default configs/paper.toml)")
     p.add_argument("--robot-config", type=Path, default=None, help="robot TOML (default configs/robot.toml)")
@@ -24,6 +25,8 @@ def add_arguments(p) -> None:
                         "config, anything else to the pipeline config")
     p.add_argument("--out", type=Path, default=Path("runs/trials"), help="output folder")
     p.add_argument("--resume", action="store_true", help="continue the sweep recorded in --out")
+    p.add_argument("--allow-provenance-change", action="store_true",
+                   help="with --resume: continue although the commit, a config or the classifier weights changed")
     p.add_argument("--chunk", type=int, default=8, help="trials per batch")
     p.add_argument("--render", type=int, default=None, metavar="K", help="save trial K as a PNG strip")
     p.add_argument("--no-energy", action="store_true", help="skip the Loihi 2 energy estimate (energy_mj = NaN)")
@@ -39,23 +42,30 @@ def config_from_args(args):
 
 def main(args) -> int:
     from neurojax.experiments import closed_loop as trial
+    from neurojax.experiments.seeds import seed_set
     from neurojax.experiments.trials import (build_loop, chunk_runner, format_table, make_items, plots,
-                                             render_strip, summarize)
+                                             provenance, render_strip, summarize)
     from neurojax.sweeps import store as sweep
 
     cfg = config_from_args(args)
+    prov = provenance(cfg, args.set)
+    sweep.check_resumable(args.out, args.resume, prov, args.allow_provenance_change)   # before building anything
     loop, info = build_loop(cfg)
     items = make_items(args.n, args.target, args.seed, loop.pipe.classes)
     energy = None if args.no_energy else trial.make_energy_model(loop.pipe.net)
     meta = {"config": str(args.config), "robot_config": str(args.robot_config), "time_limit_s": args.time_limit,
             "numerics": loop.pipe.net.spec.numerics, "energy": energy is not None, **info}
     records = sweep.run_sweep(chunk_runner(loop, energy), items, args.out, chunk_size=args.chunk,
-                              resume=args.resume, key_fields=("trial",), meta=meta)
+                              resume=args.resume, key_fields=("trial",), meta=meta, provenance=prov,
+                              allow_provenance_change=args.allow_provenance_change)
     summary = summarize(records)
+    summary["seed_set"] = seed_set(it["seed"] for it in items)
+    summary["success_radius_mm"] = loop.arm.spec.ctrl.success_radius * 1e3
     summary["energy_note"] = ("Loihi 2 model estimate (neurojax.loihi.energy_per_trial) over the trial's "
                               "recorded spikes; trials over 400 steps are costed on every k-th step, scaled"
                               if energy is not None else "not computed (--no-energy)")
     summary["meta"] = meta
+    summary["provenance"] = prov
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(format_table(summary))

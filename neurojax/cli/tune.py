@@ -10,15 +10,17 @@ from pathlib import Path
 def add_arguments(p) -> None:
     p.add_argument("--space", action="append", default=[], metavar="KEY=LO:HI",
                    help="tune KEY within [LO, HI] (both integers: integer values); repeat")
-    p.add_argument("--generations", type=int, default=4)
+    p.add_argument("--generations", type=int, default=4, help="generations of the evolution strategy")
     p.add_argument("--popsize", type=int, default=6, help="points per generation (lambda)")
     p.add_argument("--mu", type=int, default=0, help="parents per generation (default popsize // 2)")
     p.add_argument("--sigma0", type=float, default=0.3, help="initial step, fraction of each key's range")
     p.add_argument("--tune-seed", type=int, default=0, help="seed of the evolution strategy")
     p.add_argument("--trials", type=int, default=6, help="training trial seeds (seed .. seed + trials - 1)")
-    p.add_argument("--seed", type=int, default=0, help="first training trial seed")
+    p.add_argument("--seed", type=int, default=0,
+                   help="first training trial seed; development seeds only (0 <= seed < 1,000,000: docs/trials.md)")
     p.add_argument("--heldout-trials", type=int, default=8, help="held-out seeds for best vs config (0: skip)")
-    p.add_argument("--heldout-seed", type=int, default=1000, help="first held-out seed (never used in tuning)")
+    p.add_argument("--heldout-seed", type=int, default=1000,
+                   help="first held-out seed (never used in tuning; a development seed too)")
     p.add_argument("--targets", default="all", help="comma-separated targets per seed, or all")
     p.add_argument("--steps", type=int, default=300, help="steps per home-pose trial")
     p.add_argument("--chunk", type=int, default=1, help="points per compiled call")
@@ -32,13 +34,26 @@ def add_arguments(p) -> None:
                    help="also write the tuned config here (e.g. configs/tuned.toml)")
     p.add_argument("--resume", action="store_true",
                    help="replay the evaluations in OUT/progress.jsonl (same arguments) and continue")
+    p.add_argument("--allow-provenance-change", action="store_true",
+                   help="with --resume: continue although the commit, a config or the classifier weights changed")
 
 
 def _seeds(first: int, n: int) -> list[int]:
     return list(range(first, first + n))
 
 
+def provenance(args) -> dict:
+    """`provenance.collect` of a tuning run: the pipeline and scene configs, the classifier weights of
+    the pipeline config with `--set`, and every `--set`."""
+    from neurojax.experiments import provenance as prov
+    from neurojax.paper import load_config
+    weights = load_config(args.config, list(args.set)).classifier.weights
+    return prov.collect({"paper.toml": args.config, "scene.toml": None}, weights, list(args.set))
+
+
 def main(args) -> int:
+    from neurojax.experiments import provenance as prov
+    from neurojax.experiments.seeds import check_development_seeds
     from neurojax.sweeps import scan
     from neurojax.experiments import stats
     from neurojax.sweeps import tune as nt
@@ -48,6 +63,10 @@ def main(args) -> int:
 
     if args.trials < 1 or args.heldout_trials < 0:
         raise ValueError("--trials must be >= 1 and --heldout-trials >= 0")
+    train, held = _seeds(args.seed, args.trials), _seeds(args.heldout_seed, args.heldout_trials)
+    check_development_seeds(train, f"neurojax tune --seed {args.seed} --trials {args.trials}")
+    check_development_seeds(held, f"neurojax tune --heldout-seed {args.heldout_seed} --heldout-trials "
+                                  f"{args.heldout_trials}")
     space = nt.parse_space(args.space)
     keys = [p.key for p in space]
     nt.check_space(space, args.config, args.set)            # validation before anything is built
@@ -56,27 +75,34 @@ def main(args) -> int:
         if not p.lo <= init[p.key] <= p.hi:
             raise ValueError(f"--space {p.key}={p.lo}:{p.hi} excludes the config's value {init[p.key]}")
     targets = _targets(args.targets)
-    train, held = _seeds(args.seed, args.trials), _seeds(args.heldout_seed, args.heldout_trials)
     if set(train) & set(held):
         raise ValueError(f"held-out seeds {held} overlap the training seeds {train}")
     meta = {"space": args.space, "generations": args.generations, "popsize": args.popsize, "mu": args.mu,
             "sigma0": args.sigma0, "tune_seed": args.tune_seed, "train_seeds": train, "targets": targets,
             "steps": args.steps, "config": str(args.config), "set": list(args.set), "rig": args.rig}
     out = args.out
-    out.mkdir(parents=True, exist_ok=True)
     progress = out / "progress.jsonl"
+    provenance_now = provenance(args)
     memo = {}
-    if args.resume and progress.is_file():
-        old = json.loads((out / "meta.json").read_text())
+    if args.resume:
+        if not progress.is_file() or not (out / "meta.json").is_file():
+            raise ValueError(f"--resume: {out} holds no tuning run to resume (no progress.jsonl and meta.json); "
+                             "run without --resume")
+        recorded = json.loads((out / "meta.json").read_text())
+        old = {k: v for k, v in recorded.items() if k not in ("provenance", "resumed")}
         if old != meta:
             raise ValueError(f"--resume: {out}/meta.json was written with other arguments: {old}")
+        prov.check_resume(recorded.get("provenance"), provenance_now, out, args.allow_provenance_change)
         for line in progress.read_text().splitlines():
             rec = json.loads(line)
             for pt, s in zip(rec["points"], rec["scores"]):
                 memo[tuple(pt[k] for k in keys)] = s
-    elif progress.is_file():
-        progress.unlink()
-    (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
+        recorded["resumed"] = [*recorded.get("resumed", []), provenance_now]
+    else:
+        progress.unlink(missing_ok=True)
+        recorded = {**meta, "provenance": provenance_now}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "meta.json").write_text(json.dumps(recorded, indent=2) + "\n")
 
     rig = load_rig("scene.toml", list(CPU_RIG) if args.rig == "cpu" else [])
     t0 = time.monotonic()
@@ -108,7 +134,8 @@ def main(args) -> int:
         written.append(nt.write_tuned_config(res.best, args.write_config, args.config, header))
     summary = {"meta": meta, "best": res.best, "best_score": list(res.best_score), "start": init,
                "start_score": list(res.memo[tuple(init[k] for k in keys)]), "evaluations": len(res.memo),
-               "events_s": events_s, "tune_s": tune_s, "timing": objective.timing.as_dict()}
+               "events_s": events_s, "tune_s": tune_s, "timing": objective.timing.as_dict(),
+               "provenance": provenance_now}
     if held:
         t0 = time.monotonic()
         htrials = scan.make_home_trials(rig, held, targets, args.steps, cache=out / "events_heldout.npz")

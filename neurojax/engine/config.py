@@ -3,7 +3,8 @@
 A config section is a frozen dataclass. Fields may carry a range with `field(..., metadata=rng(lo, hi))`
 or a set of choices with `metadata=choices(...)`. `load(path, Schema, overrides)` raises a
 `ConfigError` naming the file, the dotted key and the allowed values for an unknown key, a missing
-value, a wrong type or an out-of-range number.
+value, a wrong type or an out-of-range number. A file may start with `extends = "base.toml"` (beside
+it, else a shipped config) and then list only the values it changes.
 """
 from __future__ import annotations
 
@@ -141,8 +142,16 @@ def from_dict(cls: type[T], table: dict, src: str = "") -> T:
     return _build(cls, table, src)
 
 
-def load(path: str | Path, cls: type[T], overrides: list[str] | tuple[str, ...] = ()) -> T:
-    """Load and validate the TOML file at `path` against the dataclass schema `cls`."""
+def _merge(base: dict, top: dict) -> dict:
+    """`base` with `top`'s values laid over it, tables merged key by key."""
+    out = _deepcopy(base)
+    for k, v in top.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else _deepcopy(v)
+    return out
+
+
+def read_table(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict:
+    """The TOML table of `path` with its `extends` chain resolved (the base first, this file over it)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"config file {path} does not exist")
@@ -150,7 +159,21 @@ def load(path: str | Path, cls: type[T], overrides: list[str] | tuple[str, ...] 
         table = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: not valid TOML: {err}") from None
-    return _build(cls, apply_overrides(table, overrides), str(path))
+    base = table.pop("extends", None)
+    if base is None:
+        return table
+    if not isinstance(base, str):
+        raise ConfigError(f"{path}: extends must be a file name, got {base!r}")
+    beside = path.parent / base
+    base_path = (beside if beside.is_file() else config_dir() / base).resolve()
+    if base_path in _seen or base_path == path.resolve():
+        raise ConfigError(f"{path}: extends {base!r} makes a cycle")
+    return _merge(read_table(base_path, (*_seen, path.resolve())), table)
+
+
+def load(path: str | Path, cls: type[T], overrides: list[str] | tuple[str, ...] = ()) -> T:
+    """Load and validate the TOML file at `path` (and what it extends) against the dataclass schema `cls`."""
+    return _build(cls, apply_overrides(read_table(path), overrides), str(path))
 
 
 def config_dir() -> Path:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import zipfile
 from pathlib import Path
 
 import jax
@@ -39,14 +40,26 @@ class TraceError(ValueError):
     """The file is not a valid trace (missing key, bad metadata)."""
 
 
-def load(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
-    """Read a trace file; returns (meta, arrays). Raises TraceError naming the file and key."""
-    path = Path(path)
+def _arrays(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of an .npz archive, never unpickling anything; TraceError for anything else."""
+    if not zipfile.is_zipfile(path):
+        raise TraceError(f"{path} is not a Lava trace file (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as f:
-            arrays = {k: f[k] for k in f.files}
-    except Exception as err:  # noqa: BLE001 - any unreadable file is reported the same way
-        raise TraceError(f"{path}: not a readable .npz file ({err})") from None
+            return {k: f[k] for k in f.files}
+    except ValueError:  # an object array: loading it would run pickled code
+        raise TraceError(f"{path} is not a Lava trace file (it holds Python objects, which are never loaded)") from None
+    except (OSError, EOFError, zipfile.BadZipFile):
+        raise TraceError(f"{path} is not a Lava trace file (a damaged .npz archive)") from None
+
+
+def load(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
+    """Read a trace file; returns (meta, arrays). Raises TraceError naming the file and key.
+
+    Arrays are loaded with allow_pickle=False: a trace holds only numbers and a JSON string.
+    """
+    path = Path(path)
+    arrays = _arrays(path)
     if "meta" not in arrays:
         raise TraceError(f"{path}: missing key 'meta'")
     try:

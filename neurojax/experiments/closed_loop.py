@@ -33,9 +33,10 @@ import numpy as np
 
 from neurojax.engine import sharding
 from robot import dvs
+from neurojax.paper import reference
 from neurojax.paper.wiring import Pipeline
 from robot import arm as rarm
-from robot import camera, socketboard
+from robot import camera, event_camera, socketboard
 
 # The CPU rig (docs/trials.md): a quarter-resolution sensor with the same 100 x 75 mm view
 # (focal length scaled with the width) and 5 DVS sub-samples per 20 ms bin; ~30x cheaper to render.
@@ -43,8 +44,7 @@ from robot import camera, socketboard
 # (measured: 116 vs 103 per bin; 59 without it, since a 2 x 1.5-pixel cell averages fewer events).
 CPU_RIG = ("camera.width=160", "camera.height=120", "camera.focal_px=160.0", "dvs.n_sub=5",
            "dvs.spike_saturation=30.0")
-PAPER = {"servo_success_rate": 0.68, "classification_accuracy": 0.90, "mean_offset_mm": 5.0,
-         "mean_time_to_contact_s": 60.0}
+PAPER = reference.trials()  # the paper's simulated closed-loop figures (configs/paper_results.toml)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -62,6 +62,7 @@ class Loop:
     sizes: tuple[int, ...]       # their sizes
     labels: np.ndarray           # int[80, 80] socket (quadrant) of each field pixel at home
     home_cam: tuple[np.ndarray, np.ndarray]  # camera pose (pos, rot) at the nominal home
+    kernel: str                  # DVS bin implementation, resolved from camera.kernel (robot/event_camera.py)
 
 
 class StepLog(NamedTuple):
@@ -77,6 +78,8 @@ class StepLog(NamedTuple):
 def make_loop(arm: rarm.Arm, pipe: Pipeline, rig: camera.RigConfig, time_limit_s: float) -> Loop:
     """Build a `Loop` (host side). Raises ValueError on a bad time limit or sub-sample count."""
     n_phys, n_sub = arm.spec.n_substeps, rig.dvs.n_sub
+    if tuple(pipe.classes) != socketboard.SOCKETS:
+        raise ValueError(f"the network's classes {pipe.classes} are not the world's sockets {socketboard.SOCKETS}")
     if n_sub > n_phys:
         raise ValueError(f"dvs.n_sub = {n_sub} exceeds the arm's {n_phys} physics substeps per control step")
     if not time_limit_s > 0:
@@ -94,7 +97,8 @@ def make_loop(arm: rarm.Arm, pipe: Pipeline, rig: camera.RigConfig, time_limit_s
                 dvs.make_params(rig.dvs, cam.height, cam.width), sub_idx,
                 int(math.ceil(time_limit_s / arm.spec.control_dt - 1e-9)), pops, sizes,
                 socket_labels(rig, tuple(pipe.cfg.input.shape)),
-                (home.cam_pos, home.cam_mat * np.array([1.0, -1.0, -1.0])))
+                (home.cam_pos, home.cam_mat),
+                event_camera.resolve_kernel(rig.camera.kernel))
 
 
 def servo_point(arm: rarm.Arm, rig: camera.RigConfig, shape=(80, 80)) -> tuple[float, float]:
@@ -104,7 +108,7 @@ def servo_point(arm: rarm.Arm, rig: camera.RigConfig, shape=(80, 80)) -> tuple[f
     sits `camera offset` beside the peg (docs/robot.md: pixel (320, 377) of 640x480 at home).
     """
     home = rarm.forward_kinematics(arm, arm.home_q)
-    R = home.cam_mat * np.array([1.0, -1.0, -1.0])      # columns: image right, image down, optical axis
+    R = home.cam_mat  # columns: image right, image down, optical axis
     p = home.tip_pos.copy()
     p[2] = 0.0
     c = R.T @ (p - home.cam_pos)                          # camera frame, z = depth
@@ -147,8 +151,9 @@ def _think(loop: Loop, net_state, dvs_state, key, k_tremor, t, cam_pos, cam_mat,
     Returns: net state, DVS state, actor spikes int32[5], packed spikes uint8[nbytes] of `loop.pops`.
     """
     net = loop.pipe.net
-    d2, _, events = camera.frame_bin(loop.board, loop.cam, loop.dvs_params, dvs_state, key,
-                                     _poses(loop, cam_pos, cam_mat, k_tremor, t))
+    d2, _, events = event_camera.frame_bin(loop.board, loop.cam, loop.dvs_params, dvs_state, key,
+                                           _poses(loop, cam_pos, cam_mat, k_tremor, t), kernel=loop.kernel,
+                                           unroll=loop.rig.dvs.unroll)
     inputs = {"events": events, "user": user, "contact": jnp.reshape(contact, (1,))}
     n2, _ = net.step(net.params, net_state, inputs)
     keep = lambda old, new: jax.tree.map(lambda a, b: jnp.where(done, a, b), old, new)  # noqa: E731
@@ -412,6 +417,26 @@ def trial_energy_mj(loop: Loop, spikes: dict[str, np.ndarray], energy: EnergyMod
     return energy_per_trial(loop.pipe.net, sub, energy.hw, energy.calibration, energy.partition) * T / n
 
 
+def inside_polygon(xy, corners) -> bool:
+    """True when the point xy lies inside (or on the edge of) the convex polygon `corners` [k, 2], either winding."""
+    c, p = np.asarray(corners, np.float64), np.asarray(xy, np.float64)
+    e = np.roll(c, -1, axis=0) - c
+    cross = e[:, 0] * (p[1] - c[:, 1]) - e[:, 1] * (p[0] - c[:, 0])
+    return bool((cross >= 0).all() or (cross <= 0).all())
+
+
+def strict_successes(contact: bool, xy_mm, offset_mm: float, outline_mm, radius_mm: float) -> dict:
+    """The two stricter readings of a first contact beside `success` (footprint on the perimeter).
+
+    success_outline: the plug's centre `xy_mm` inside the target's painted outline `outline_mm`
+    (corners [k, 2], `socketboard.socket_outlines`); success_4mm: within `radius_mm` of the target's
+    centre (`offset_mm`; `controller.success_radius`, the paper's sigma = 4 mm insertion search).
+    """
+    ok = bool(contact) and bool(np.isfinite(np.asarray(xy_mm, np.float64)).all())
+    return {"success_outline": ok and inside_polygon(xy_mm, outline_mm),
+            "success_4mm": ok and bool(offset_mm <= radius_mm)}
+
+
 def record(loop: Loop, log: StepLog, i: int, target: str, energy: EnergyModel | None = None) -> dict:
     """One trial's record (docs/trials.md, "Record fields") from row i of a StepLog."""
     from neurojax.paper.timeline import socket_counts, timeline
@@ -441,12 +466,15 @@ def record(loop: Loop, log: StepLog, i: int, target: str, energy: EnergyModel | 
     if energy is not None and n:
         e_mj = trial_energy_mj(loop, spikes, energy)
     dt = arm.spec.control_dt
+    offset_mm = float(np.hypot(*(tip[:2] - centre)) * 1e3)
+    outline_mm = socketboard.socket_outlines(loop.rig.scene)[socketboard.SOCKETS.index(target)] * 1e3
     return {
         "success": bool(sock == ti),
+        **strict_successes(c is not None, tip[:2] * 1e3, offset_mm, outline_mm, arm.spec.ctrl.success_radius * 1e3),
         "contact": c is not None,
         "contact_socket": classes[sock] if sock >= 0 else "",
         "contact_x_mm": float(tip[0] * 1e3), "contact_y_mm": float(tip[1] * 1e3),
-        "offset_mm": float(np.hypot(*(tip[:2] - centre)) * 1e3),
+        "offset_mm": offset_mm,
         "time_to_contact_s": float((c + 1) * dt) if c is not None else float("nan"),
         "steps": n,
         "visited": tl["visited"] if tl else [],

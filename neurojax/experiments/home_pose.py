@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 from functools import partial
 from pathlib import Path
+from typing import Callable
 
 import jax
 import jax.numpy as jnp
@@ -12,8 +13,10 @@ import numpy as np
 from neurojax.engine import config as nconfig
 from robot import dvs
 from neurojax.engine.network import run
+from neurojax.paper.actor import DIRECTIONS
+from neurojax.paper.timeline import events as timeline_events, first_spike_table
 from neurojax.paper.wiring import Pipeline
-from robot import camera, socketboard
+from robot import camera, event_camera, socketboard
 
 FIELDS = ("input", "selective", "memory", "gated")
 
@@ -26,36 +29,63 @@ def load_rig(name_or_path: str, overrides=()) -> camera.RigConfig:
     return camera.load_rig(path, overrides)
 
 
-def make_home_events(rig: camera.RigConfig):
-    """A pure function (key, steps) -> bool[steps, 80, 80] of input spikes at the home pose."""
+def home_event_stream(rig: camera.RigConfig):
+    """Pure functions (start, advance) that sense the home pose in pieces.
+
+    start(key) -> carry; advance(carry, bins f32[n]) -> (carry, bool[n, 80, 80]) senses the bins
+    `bins` (consecutive step indices from where the carry left off). Pieces joined equal one
+    `make_home_events` call, so a run can report progress between compiled calls.
+    """
     board = socketboard.make_board(rig.scene)
     cam = camera.make_camera(rig.camera)
     params = dvs.make_params(rig.dvs, cam.height, cam.width)
     home = camera.home_pose(rig)
     bin_s, n_sub = rig.dvs.bin_ms * 1e-3, rig.dvs.n_sub
+    kernel = event_camera.resolve_kernel(rig.camera.kernel)
 
-    def events(key: jax.Array, steps: int) -> jax.Array:
+    def start(key: jax.Array):
         k_tremor, k_init, k_bins = jax.random.split(key, 3)
         tremor = camera.make_tremor(rig.tremor, k_tremor)
-        start = jax.tree.map(lambda a: a[0], camera.tremor_poses(home, tremor, jnp.zeros(1)))
-        state = dvs.init(k_init, params, camera.render(board, cam, start))
+        pose0 = jax.tree.map(lambda a: a[0], camera.tremor_poses(home, tremor, jnp.zeros(1)))
+        return dvs.init(k_init, params, camera.render(board, cam, pose0)), tremor, k_bins
+
+    def advance(carry, bins: jax.Array):
+        state, tremor, k_bins = carry
 
         def body(s, b):
             poses = camera.tremor_poses(home, tremor, camera.bin_times(b * bin_s, n_sub, bin_s))
-            s, _, spikes = camera.frame_bin(board, cam, params, s, jax.random.fold_in(k_bins, b), poses)
+            s, _, spikes = event_camera.frame_bin(board, cam, params, s, jax.random.fold_in(k_bins, b), poses,
+                                                  kernel=kernel, unroll=rig.dvs.unroll)
             return s, spikes
 
-        return jax.lax.scan(body, state, jnp.arange(steps, dtype=jnp.float32))[1]
+        state, spikes = jax.lax.scan(body, state, bins)
+        return (state, tremor, k_bins), spikes
+
+    return start, advance
+
+
+def make_home_events(rig: camera.RigConfig):
+    """A pure function (key, steps) -> bool[steps, 80, 80] of input spikes at the home pose."""
+    start, advance = home_event_stream(rig)
+
+    def events(key: jax.Array, steps: int) -> jax.Array:
+        return advance(start(key), jnp.arange(steps, dtype=jnp.float32))[1]
 
     return events
 
 
+def socket_boxes(rig: camera.RigConfig, shape) -> np.ndarray:
+    """f64[4, 4]: each socket's box (x0, y0, x1, y1) at the home pose in pixels of a field of `shape`."""
+    cam = camera.make_camera(rig.camera)
+    boxes = np.asarray(camera.socket_boxes(rig, cam, camera.home_pose(rig)), np.float64)
+    return boxes * np.array([shape[1] / cam.width, shape[0] / cam.height] * 2)
+
+
 def socket_labels(rig: camera.RigConfig, shape) -> np.ndarray:
     """int[H, W]: index (SOCKETS order) of the socket nearest to each field pixel at the home pose."""
-    cam = camera.make_camera(rig.camera)
-    boxes = camera.socket_boxes(rig, cam, camera.home_pose(rig))
-    cx = (boxes[:, 0] + boxes[:, 2]) / 2 * shape[1] / cam.width
-    cy = (boxes[:, 1] + boxes[:, 3]) / 2 * shape[0] / cam.height
+    boxes = socket_boxes(rig, shape)
+    cx = (boxes[:, 0] + boxes[:, 2]) / 2
+    cy = (boxes[:, 1] + boxes[:, 3]) / 2
     r, c = np.mgrid[0:shape[0], 0:shape[1]] + 0.5
     return np.argmin((r[..., None] - cy) ** 2 + (c[..., None] - cx) ** 2, axis=-1)
 
@@ -77,6 +107,36 @@ def _run(pipe: Pipeline):
     return jax.jit(partial(run, pipe.net))
 
 
+def chunk_steps(steps: int, updates: int = 20, least: int = 10) -> int:
+    """Steps per compiled call of a chunked run: about `updates` calls, never fewer than `least` steps each."""
+    return max(least, -(-steps // updates))
+
+
+def sense_and_run(pipe: Pipeline, rig: camera.RigConfig, key: jax.Array, steps: int, target: str,
+                  on_step: Callable[[int], None] | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Sense `steps` bins at the home pose and run `pipe` on them, a chunk of steps per compiled call.
+
+    Returns (events bool[steps, 80, 80], probes as `run_home`): the same arrays as
+    `make_home_events` then `run_home` (each step depends only on the steps before it; the last
+    chunk runs past `steps` and is cut). `on_step(done)` is called after each chunk.
+    """
+    n = chunk_steps(steps)
+    start, advance = home_event_stream(rig)
+    sense, step = jax.jit(advance), _run(pipe)
+    inputs = {"user": jnp.broadcast_to(jnp.asarray(pipe.user_input(target)), (n, len(pipe.classes))),
+              "contact": jnp.zeros((n, 1), bool)}
+    carry, state = jax.jit(start)(key), pipe.net.state
+    events, outs = [], []
+    for b0 in range(0, steps, n):
+        carry, ev = sense(carry, jnp.arange(b0, b0 + n, dtype=jnp.float32))
+        state, out = step(pipe.net.params, state, {**inputs, "events": ev})
+        events.append(np.asarray(ev))
+        outs.append({k: np.asarray(v) for k, v in out.items()})
+        if on_step is not None:
+            on_step(min(b0 + n, steps))
+    return np.concatenate(events)[:steps], {k: np.concatenate([o[k] for o in outs])[:steps] for k in outs[0]}
+
+
 def _window(s: np.ndarray, n: int = 5) -> np.ndarray:
     """Spikes summed over the last n steps (fields whose v is reset every step show spikes instead)."""
     c = np.cumsum(s.astype(np.int32), axis=0)
@@ -84,36 +144,47 @@ def _window(s: np.ndarray, n: int = 5) -> np.ndarray:
 
 
 def moments(tl: dict) -> list[tuple[str, int]]:
-    """The key steps of a timeline, for raster snapshots."""
-    m = [("first DNF spike", tl["first_dnf_spike_step"]), ("peak formed", tl["peak_formed_step"])]
-    if tl["first_classification"]:
-        m.append(("classified", tl["first_classification"]["step"]))
-    m += [("CoD", s) for s in tl["cod_steps"][:2]]
-    m += [(f"peak on {v}", s) for v, s in list(zip(tl["visited"], tl["visit_steps"]))[1:3]]
-    m += [("CoS", tl["cos_step"]), ("EB2 on", tl["eb2_onset_step"])]
-    return sorted({(lbl, s) for lbl, s in m if s is not None}, key=lambda x: x[1])
+    """Every event of a timeline as (label, step) in time order: the raster marks them all."""
+    return [(e.label, e.step) for e in timeline_events(tl)]
+
+
+SNAPSHOT_EVENTS = ("first DNF spike", "peak on", "CoD", "CoS", "EB2 on")
+
+
+def snapshots(tl: dict, most: int = 7) -> list[tuple[str, int]]:
+    """The events worth a field snapshot: first spike, each peak, each CoD, CoS and EB2's onset, and
+    the first classification; past `most`, the first `most - 2` and the last two (CoS, EB2 on)."""
+    first_cls = tl["first_classification"]["step"] if tl["first_classification"] else None
+    keep = [(label, step) for label, step in moments(tl)
+            if label.startswith(SNAPSHOT_EVENTS) or (label.startswith("classified") and step == first_cls)]
+    return keep if len(keep) <= most else keep[:most - 2] + keep[-2:]
 
 
 def describe(tl: dict, target: str) -> str:
-    """The human-readable timeline printed by `neurojax run`."""
-    lines = [f"target: {target}"]
-    for name, step in tl["first_spike"].items():
-        lines.append(f"  step {step if step is not None else '-':>5}  first spike of {name}")
-    lines.append(f"peak formed at step {tl['peak_formed_step']} on {tl['peak_location']}")
-    for c in tl["classifications"][:20]:
-        lines.append(f"  step {c['step']:>5}  classified as {c['class']}")
-    if len(tl["classifications"]) > 20:
-        lines.append(f"  ... {len(tl['classifications']) - 20} more classifications")
-    lines.append(f"CoD spikes at steps {tl['cod_steps']}")
-    lines.append(f"visited sockets: {' -> '.join(tl['visited']) or '-'} (steps {tl['visit_steps']})")
-    lines.append(f"CoS at step {tl['cos_step']}; precondition released at {tl['precondition_release_step']}; "
-                 f"EB2 onset at {tl['eb2_onset_step']}")
-    lines.append(f"final selection: {tl['final_selection']}; actor output [-z,-y,+y,+x,-x] = {tl['actor_output']}")
+    """The timeline printed by `neurojax run`: events in time order, the outcome, then first spikes."""
+    lines = [f"target: {target}", "timeline (step, event):"]
+    lines += [f"  {e.step:>5}  {e.label}{' ' + e.detail if e.detail else ''}" for e in timeline_events(tl)] \
+        or ["  (no events)"]
+    moving = [d for d, on in zip(DIRECTIONS, tl["actor_output"]) if on]
+    lines.append(f"final selection: {tl['final_selection'] or 'none'}; actor output {', '.join(moving) or 'none'} "
+                 f"([{','.join(DIRECTIONS)}] = {tl['actor_output']})")
+    lines += ["first spike of each population (step):", first_spike_table(tl["first_spike"])]
     return "\n".join(lines)
 
 
-def run_and_report(cfg, out: Path) -> dict:
-    """Run the home-pose pipeline of config `cfg`, write summary.json, raster.png and traces.npz."""
+OUTPUTS = ("summary.json", "raster.png", "traces.npz")
+
+
+def report_text(tl: dict, target: str, out: Path) -> str:
+    """What `neurojax run` prints: the timeline (`describe`), ending with where the outputs are."""
+    return describe(tl, target) + f"\noutputs in {out}: {', '.join(OUTPUTS)}"
+
+
+def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None) -> dict:
+    """Run the home-pose pipeline of config `cfg`, write OUTPUTS into `out`.
+
+    `on_step(done)` reports the steps simulated so far (a progress line).
+    """
     from neurojax.paper.wiring import build_pipeline
     from neurojax.experiments.figures import raster
     from neurojax.paper.timeline import timeline
@@ -122,8 +193,7 @@ def run_and_report(cfg, out: Path) -> dict:
     pipe0 = build_pipeline(cfg)
     pipe = build_pipeline(cfg, probes=probes_for(pipe0.net.spec.populations))
     key = jax.random.PRNGKey(cfg.run.seed)
-    events = jax.jit(make_home_events(rig), static_argnums=1)(key, cfg.run.steps)
-    out_ = run_home(pipe, events, cfg.run.target)
+    events, out_ = sense_and_run(pipe, rig, key, cfg.run.steps, cfg.run.target, on_step)
     spikes = {k[:-2]: v for k, v in out_.items() if k.endswith(".s")}
     volts = {k[:-2]: v for k, v in out_.items() if k.endswith(".v")}
     labels = socket_labels(rig, cfg.input.shape)
@@ -140,7 +210,10 @@ def run_and_report(cfg, out: Path) -> dict:
                         **{f"v/{k}": v for k, v in volts.items()}, **{"spikes/events": np.asarray(events)})
     images = {"input": _window(spikes["input"]), "selective": volts["selective"],
               "memory": volts["memory"], "gated": _window(spikes["gated"])}
+    units = "Loihi integer units" if cfg.run.numerics == "fixed" else "float model"
     raster(spikes, images, moments(tl), out / "raster.png",
-           title=f"neurojax pipeline, target {cfg.run.target}, {cfg.run.numerics} numerics, seed {cfg.run.seed}")
-    return {"summary": summary, "timeline": tl, "text": describe(tl, cfg.run.target) +
-            f"\nwrote {out}/summary.json, raster.png, traces.npz"}
+           title=f"neurojax pipeline, target {cfg.run.target}, {cfg.run.numerics} numerics, seed {cfg.run.seed}",
+           snapshots=snapshots(tl), sockets=dict(zip(pipe.classes, socket_boxes(rig, cfg.input.shape))),
+           image_units={"input": "spikes in the last 5 steps", "selective": f"voltage v ({units})",
+                        "memory": f"voltage v ({units})", "gated": "spikes in the last 5 steps"})
+    return {"summary": summary, "timeline": tl, "text": report_text(tl, cfg.run.target, out)}

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.patches import Polygon
+from matplotlib.patches import Circle, Polygon
 
 from neurojax.experiments import stats
 
@@ -53,7 +53,9 @@ def _xy(record: Mapping, xy: str | tuple[str, str]) -> tuple[float, float]:
 
 def contact_scatter(records: Sequence[Mapping], board_outlines: Sequence[Any], path: str | Path,
                     xy: str | tuple[str, str] = ("contact_x_mm", "contact_y_mm"), success: str = "success",
-                    labels: Sequence[str] | None = None, zones: Sequence[Any] = ()) -> Path:
+                    labels: Sequence[str] | None = None, zones: Sequence[Any] = (), zone_label: str = "success zone",
+                    outline_label: str | None = None, circles: Sequence[Any] = (),
+                    circle_label: str = "success radius") -> Path:
     """Contact points (mm, board/world frame) over the socket outlines, green = success, red = failure.
 
     Args: board_outlines: polygons, each an array [k, 2] of corners in mm in the frame of the
@@ -61,19 +63,25 @@ def contact_scatter(records: Sequence[Mapping], board_outlines: Sequence[Any], p
       xy: the contact fields: (x field, y field) or one field holding [x, y].
       labels: optional name per outline, drawn at its centre (e.g. `socketboard.SOCKETS`).
       zones: optional polygons drawn dashed: where a contact point counts as a success (the plug's
-      footprint overlapping the perimeter reaches beyond the outline).
+      footprint overlapping the perimeter reaches beyond the outline), labelled `zone_label`.
+      outline_label: optional legend entry of the outlines (e.g. when they are a success rule too).
+      circles: optional (x, y, radius) rows in mm drawn dotted, labelled `circle_label`.
     Trials without a contact point (None/NaN) are counted in the title, not drawn.
     """
     fig, (ax,) = _figure(width=6.0, height=5.0)
     for i, poly in enumerate(board_outlines):
         corners = np.asarray(poly, np.float64).reshape(-1, 2)
-        ax.add_patch(Polygon(corners, closed=True, fill=False, edgecolor="0.3", linewidth=1.2))
+        ax.add_patch(Polygon(corners, closed=True, fill=False, edgecolor="0.3", linewidth=1.2,
+                             label=outline_label if i == 0 else None))
         if labels is not None:
             cx, cy = corners.mean(0)
             ax.annotate(labels[i], (cx, cy), ha="center", va="center", color="0.4", fontsize=8)
     for i, poly in enumerate(zones):
         ax.add_patch(Polygon(np.asarray(poly, np.float64).reshape(-1, 2), closed=True, fill=False,
-                             edgecolor=_OK, linestyle="--", linewidth=0.8, label="success zone" if i == 0 else None))
+                             edgecolor=_OK, linestyle="--", linewidth=0.8, label=zone_label if i == 0 else None))
+    for i, (cx, cy, r) in enumerate(np.asarray(circles, np.float64).reshape(-1, 3)):
+        ax.add_patch(Circle((cx, cy), r, fill=False, edgecolor="tab:blue", linestyle=":", linewidth=0.9,
+                            label=circle_label if i == 0 else None))
     pts = np.array([_xy(r, xy) for r in records], np.float64).reshape(-1, 2)
     ok = np.array([bool(r.get(success)) for r in records], bool)
     has = ~np.isnan(pts).any(1)
@@ -141,11 +149,19 @@ def _levels(table: Sequence[Mapping], field: str) -> list:
     return sorted({r.get(field) for r in table if r.get(field) is not None}, key=stats.group_order)
 
 
-def heatmap(table: Sequence[Mapping], x: str, y: str, value: str, path: str | Path) -> Path:
+def scan_title(table: Sequence[Mapping], value: str, over: str, config: str | None, unit: str = "points") -> str:
+    """A scan plot's title: what it shows, over what, from how many rows with a value (n) and,
+    when given, which config."""
+    n = sum(bool(np.isfinite(_number(r.get(value)))) for r in table)
+    return f"{value} over {over} (n = {n} {unit}" + (f"; config {config})" if config else ")")
+
+
+def heatmap(table: Sequence[Mapping], x: str, y: str, value: str, path: str | Path,
+            config: str | None = None) -> Path:
     """`value` over a 2-D scan grid: one cell per (x, y) level pair, the mean of its rows.
 
     Rows repeating a grid point (several seeds) are averaged; empty cells stay blank. Cell values
-    are written in when the grid is at most 12 x 12.
+    are written in when the grid is at most 12 x 12. The title gives n and the `config` name.
     """
     xs, ys = _levels(table, x), _levels(table, y)
     grid = np.full((len(ys), len(xs)), np.nan)
@@ -160,6 +176,7 @@ def heatmap(table: Sequence[Mapping], x: str, y: str, value: str, path: str | Pa
     ax.set_yticks(range(len(ys)), [f"{v:.3g}" if isinstance(v, float) else str(v) for v in ys])
     ax.set_xlabel(x)
     ax.set_ylabel(y)
+    ax.set_title(scan_title(table, value, f"{x} x {y}", config), fontsize=9)
     if len(xs) <= 12 and len(ys) <= 12:
         for (j, i), v in np.ndenumerate(grid):
             if np.isfinite(v):
@@ -167,18 +184,20 @@ def heatmap(table: Sequence[Mapping], x: str, y: str, value: str, path: str | Pa
     return _save(fig, path)
 
 
-def lines(table: Sequence[Mapping], x: str, value: str, group: str | None, path: str | Path) -> Path:
+def lines(table: Sequence[Mapping], x: str, value: str, group: str | None, path: str | Path,
+          config: str | None = None) -> Path:
     """`value` against `x`, one line per `group` level (or one line when `group` is None).
 
-    Rows repeating a point are averaged and, where a point has >= 2 rows, shaded with the t 95 %
-    interval of their mean. `x` must be numeric.
+    Rows repeating a point are averaged and, where a point has >= stats.MIN_N rows, shaded with the
+    95 % interval of their mean (as summaries give it). `x` must be numeric. The title gives n and
+    the `config` name.
     """
     fig, (ax,) = _figure(width=6.0, height=4.0)
     groups = [None] if group is None else _levels(table, group)
     for g in groups:
         rows = [r for r in table if group is None or r.get(group) == g]
         xs = _levels(rows, x)
-        est = [stats.mean_ci(_number(r.get(value)) for r in rows if r.get(x) == xv) for xv in xs]
+        est = [stats.mean_ci((_number(r.get(value)) for r in rows if r.get(x) == xv), method="auto") for xv in xs]
         xf = np.array([_number(v) for v in xs], np.float64)
         mid = np.array([e.value for e in est], np.float64)
         ax.plot(xf, mid, marker="o", ms=3, label=None if group is None else f"{group}={g}")
@@ -188,6 +207,7 @@ def lines(table: Sequence[Mapping], x: str, value: str, group: str | None, path:
             ax.fill_between(xf, lo, hi, alpha=0.2)
     ax.set_xlabel(x)
     ax.set_ylabel(value)
+    ax.set_title(scan_title(table, value, x, config), fontsize=9)
     if group is not None and groups:
         ax.legend(fontsize=8)
     return _save(fig, path)

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from neurojax.paper import reference
 from neurojax.paper.wiring import build_pipeline
 from neurojax.experiments.home_pose import load_rig, make_home_events, socket_labels
 from neurojax.paper.timeline import timeline
@@ -22,11 +24,7 @@ SMALL = ("inhibitor", "readout", "match", "nonmatch", "eb1_intention", "eb1_cos"
          "precondition", "eb2_intention", "eb2_cos", "actor")
 EVENTS = ("first_dnf_spike_step", "peak_formed_step", "first_classification_step", "first_cod_step",
           "second_peak_step", "cos_step", "eb2_onset_step")
-# The paper's on-chip timeline (Results, Running on Loihi 2) at 88 ms per step.
-PAPER = {"first_dnf_spike_step": "~11 (0.96 s)", "peak_formed_step": "~20 (1.8 s)",
-         "first_classification_step": "57-68 (5-6 s)", "first_cod_step": "~70",
-         "second_peak_step": "~115-125 (+4-5 s)", "cos_step": "+34-45 after the new peak",
-         "eb2_onset_step": "CoS + <= 3"}
+PAPER = reference.timeline()  # the paper's on-chip timeline (configs/paper_results.toml)
 
 
 def make_runner(cfg, numerics: str, steps: int):
@@ -52,8 +50,12 @@ def make_runner(cfg, numerics: str, steps: int):
     return pipe, labels, jax.jit(jax.vmap(per_seed, in_axes=(0, None)))
 
 
-def run(cfg, seeds, targets, steps: int, numerics: str = "fixed", batch: int = 16) -> list[dict]:
-    """One timeline per (seed, target): its dict plus `seed` and `target`."""
+def run(cfg, seeds, targets, steps: int, numerics: str = "fixed", batch: int = 16,
+        on_batch: Callable[[int], None] | None = None) -> list[dict]:
+    """One timeline per (seed, target): its dict plus `seed` and `target`.
+
+    `on_batch(n)` is called after each compiled call with the n runs it finished (a progress line).
+    """
     pipe, labels, go = make_runner(cfg, numerics, steps)
     users = jnp.asarray(np.stack([pipe.user_input(t) for t in targets]))
     rows = []
@@ -68,6 +70,8 @@ def run(cfg, seeds, targets, steps: int, numerics: str = "fixed", batch: int = 1
                 sp = {k: v[a, b] for k, v in small.items()}
                 tl = timeline(sp, pipe.classes, None, pipe.classifier_out, cfg.run.peak_min, counts=counts[a, b])
                 rows.append({"seed": int(seed), "target": target, **_flat(tl)})
+        if on_batch is not None:
+            on_batch(len(chunk) * len(targets))
     return rows
 
 
@@ -92,16 +96,17 @@ def _dist(values) -> str:
 
 def table(rows: list[dict], targets) -> str:
     """Markdown: per target the final-selection rate, expected actor output rate and event steps."""
-    from neurojax.experiments.stats import wilson_ci
+    from neurojax.experiments.stats import rate_ci
 
     head = "| target | final = target | CoS | " + " | ".join(EVENTS) + " |"
     lines = [head, "|" + "---|" * (3 + len(EVENTS))]
     for t in list(targets) + ["all"]:
         rs = [r for r in rows if t in ("all", r["target"])]
-        ok = sum(r["final_selection"] == r["target"] and r["cos_step"] is not None for r in rs)
-        lo, hi = wilson_ci(ok, len(rs))
+        hits = [r["final_selection"] == r["target"] and r["cos_step"] is not None for r in rs]
+        ok, est = sum(hits), rate_ci(hits)
+        ci = f" [{est.lo:.0%}, {est.hi:.0%}]" if est.lo == est.lo else ""
         cos = sum(r["cos_step"] is not None for r in rs)
-        lines.append(f"| {t} | {ok}/{len(rs)} = {ok / max(len(rs), 1):.0%} [{lo:.0%}, {hi:.0%}] | "
+        lines.append(f"| {t} | {ok}/{len(rs)} = {ok / max(len(rs), 1):.0%}{ci} | "
                      f"{cos}/{len(rs)} | " + " | ".join(_dist(r[e] for r in rs) for e in EVENTS) + " |")
     lines.append("| paper (on chip) | | | " + " | ".join(PAPER[e] for e in EVENTS) + " |")
     return "\n".join(lines)

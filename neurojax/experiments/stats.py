@@ -1,9 +1,12 @@
 """Confidence intervals and per-metric summaries of sweep records.
 
-Rates use the Wilson score interval (good coverage for small n and rates near 0 or 1, unlike the
-normal approximation). Means use the Student t interval, or a percentile bootstrap with a fixed seed
-so that summaries are reproducible. Missing values (None, NaN) are dropped and the count of the
-values actually used is reported as `n`. Formulas: docs/sweeps.md.
+Intervals stay inside the quantity's range. Rates use the Wilson score interval (within [0, 1],
+good coverage for small n and rates near 0 or 1). A summary mean uses the Student t interval for a
+quantity that takes negative values, and for one that does not (distances, durations, energies) a
+percentile bootstrap with a fixed seed, which stays inside the values' range and is reproducible.
+Below MIN_N values no interval is given (NaN): two values say nothing about the spread. Missing
+values (None, NaN) are dropped and the count of the values actually used is reported as `n`.
+Formulas: docs/sweeps.md.
 """
 from __future__ import annotations
 
@@ -16,6 +19,7 @@ import numpy as np
 from scipy import stats as sstats
 
 STATS = ("rate", "mean", "mean_boot", "median")
+MIN_N = 3  # fewer values than this get no interval
 
 
 class Estimate(NamedTuple):
@@ -67,7 +71,7 @@ def rate_ci(values: Iterable[Any], level: float = 0.95) -> Estimate:
         bad = sorted(set(x[(x != 0) & (x != 1)].tolist()))[:5]
         raise ValueError(f"rate_ci needs bool or 0/1 values, got {bad}")
     n, k = int(x.size), int(x.sum())
-    lo, hi = wilson_ci(k, n, _z(level))
+    lo, hi = wilson_ci(k, n, _z(level)) if n >= MIN_N else (_NAN, _NAN)
     return Estimate(k / n if n else _NAN, lo, hi, n)
 
 
@@ -82,21 +86,22 @@ def mean_ci(values: Iterable[Any], level: float = 0.95, method: str = "t", n_boo
             seed: int = 0) -> Estimate:
     """Mean of `values` with a confidence interval; None and NaN are dropped first.
 
-    Args: method: "t" (Student t: mean +- t_{n-1} s / sqrt(n)) or "bootstrap" (percentile
-      bootstrap of the mean, `n_boot` resamples drawn with `seed`, so the result is reproducible).
+    Args: method: "t" (Student t: mean +- t_{n-1} s / sqrt(n)), "bootstrap" (percentile
+      bootstrap of the mean, `n_boot` resamples drawn with `seed`, so the result is reproducible)
+      or "auto" (bootstrap when no value is negative, so the interval never leaves [0, inf); else t).
     Returns: Estimate(value, lo, hi, n) with n the values used; value nan when n == 0 and the
-      interval (nan, nan) when n < 2.
+      interval (nan, nan) when n < MIN_N.
     """
-    if method not in ("t", "bootstrap"):
-        raise ValueError(f"mean_ci method {method!r}; allowed: t, bootstrap")
+    if method not in ("t", "bootstrap", "auto"):
+        raise ValueError(f"mean_ci method {method!r}; allowed: t, bootstrap, auto")
     x = _values(values)
     n = int(x.size)
     if n == 0:
         return Estimate(_NAN, _NAN, _NAN, 0)
     m = float(x.mean())
-    if n < 2:
+    if n < MIN_N:
         return Estimate(m, _NAN, _NAN, n)
-    if method == "bootstrap":
+    if method == "bootstrap" or (method == "auto" and not np.any(x < 0)):
         return Estimate(m, *_bootstrap(x, np.mean, level, n_boot, seed), n)
     half = float(sstats.t.ppf(0.5 + level / 2, n - 1)) * float(x.std(ddof=1)) / math.sqrt(n)
     return Estimate(m, m - half, m + half, n)
@@ -109,7 +114,7 @@ def median_ci(values: Iterable[Any], level: float = 0.95, n_boot: int = 2000, se
     if n == 0:
         return Estimate(_NAN, _NAN, _NAN, 0)
     m = float(np.median(x))
-    if n < 2:
+    if n < MIN_N:
         return Estimate(m, _NAN, _NAN, n)
     return Estimate(m, *_bootstrap(x, np.median, level, n_boot, seed), n)
 
@@ -118,9 +123,10 @@ def median_ci(values: Iterable[Any], level: float = 0.95, n_boot: int = 2000, se
 class Metric:
     """One summary metric: which statistic of which record field, over which records.
 
-    stat: "rate" (Wilson, bool field), "mean" (t interval), "mean_boot" (bootstrap mean) or
-    "median" (bootstrap median). where: optional bool field; only records where it is true count
-    (e.g. offset_mm only over trials with contact).
+    stat: "rate" (Wilson, bool field), "mean" (mean_ci "auto": bootstrap for a quantity without
+    negative values, else t), "mean_boot" (bootstrap mean) or "median" (bootstrap median).
+    where: optional bool field; only records where it is true count (e.g. offset_mm only over
+    trials with contact).
     """
     field: str
     stat: str = "mean"
@@ -163,7 +169,7 @@ def estimate(records: Sequence[Mapping], metric: Metric, level: float = 0.95) ->
         return rate_ci(values, level)
     if metric.stat == "median":
         return median_ci(values, level)
-    return mean_ci(values, level, "bootstrap" if metric.stat == "mean_boot" else "t")
+    return mean_ci(values, level, "bootstrap" if metric.stat == "mean_boot" else "auto")
 
 
 def summarize(records: Sequence[Mapping], spec: Mapping[str, Metric | tuple[str, str] | str],

@@ -66,7 +66,7 @@ def build_loop(cfg: TrialsConfig):
     rig_name = cfg.rig if cfg.rig != "auto" else ("cpu" if backend == "native" else "full")
     rig = load_rig("scene.toml", (list(trial.CPU_RIG) if rig_name == "cpu" else []) + list(cfg.overrides.rig))
     rcfg = rarm.load_config(cfg.robot_config, [f"backend={json.dumps(backend)}", *cfg.overrides.robot])
-    arm = rarm.make_arm(rcfg)
+    arm = rarm.make_arm(rcfg, rig)
     pcfg = load_config(cfg.pipeline_config, list(cfg.overrides.pipeline))
     if not any(s.split("=", 1)[0].strip() == "actor.z_centre" for s in cfg.overrides.pipeline):
         r, c = trial.servo_point(arm, rig)
@@ -109,15 +109,24 @@ def chunk_runner(loop, energy=None, perturb=None):
     return run_chunk
 
 
-SUMMARY_KEYS = ("servo_success_rate", "classification_accuracy", "mean_offset_mm", "mean_time_to_contact_s")
+# summary key -> record field of each success rule: the paper's (the plug's footprint touches the
+# target's perimeter at the first contact), the plug centre inside the painted outline, within 4 mm
+SUCCESS_RULES = {"servo_success_rate": "success", "servo_success_rate_outline": "success_outline",
+                 "servo_success_rate_4mm": "success_4mm"}
+SUMMARY_KEYS = (*SUCCESS_RULES, "classification_accuracy", "mean_offset_mm", "offset_success_mm",
+                "mean_time_to_contact_s")
+EXTRA_KEYS = ("contact_rate", "bad_rate", "energy_mj")
 
 
 def summarize(records: list[dict]) -> dict:
-    """The headline numbers with 95 % intervals, beside the paper's simulated column."""
+    """The headline numbers with 95 % intervals (overall and, for the success rules, per target),
+    beside the paper's simulated column. A pure function of the records."""
     from neurojax.experiments import stats
     from neurojax.experiments.closed_loop import PAPER
-    s = stats.summarize(records, {"servo_success_rate": ("rate", "success"),
+    rules = {key: ("rate", field) for key, field in SUCCESS_RULES.items()}
+    s = stats.summarize(records, {**rules,
                                   "mean_offset_mm": stats.Metric("offset_mm", "mean", where="contact"),
+                                  "offset_success_mm": stats.Metric("offset_mm", "mean", where="success"),
                                   "mean_time_to_contact_s": stats.Metric("time_to_contact_s", "mean", where="contact"),
                                   "contact_rate": ("rate", "contact"),
                                   "bad_rate": ("rate", "bad"),
@@ -127,19 +136,20 @@ def summarize(records: list[dict]) -> dict:
     lo, hi = stats.wilson_ci(k, n)
     s["classification_accuracy"] = {"value": k / n if n else float("nan"), "ci95": [lo, hi], "n": n}
     return {"n_trials": len(records), **{key: s[key] for key in SUMMARY_KEYS},
-            **{key: s[key] for key in ("contact_rate", "bad_rate", "energy_mj")},
+            **{key: s[key] for key in EXTRA_KEYS},
+            "by_target": stats.summarize(records, rules, by="target"),
             "paper_simulated": PAPER}
 
 
 def format_table(summary: dict) -> str:
-    paper = summary["paper_simulated"]
     rows = [f"{'metric':<26} {'neurojax (95% CI)':<30} {'n':>5}  paper (sim.)"]
-    fmt = {"servo_success_rate": "{:.0%}", "classification_accuracy": "{:.0%}", "mean_offset_mm": "{:.1f} mm",
+    fmt = {**{key: "{:.0%}" for key in SUCCESS_RULES}, "classification_accuracy": "{:.0%}",
+           "mean_offset_mm": "{:.1f} mm", "offset_success_mm": "{:.1f} mm",
            "mean_time_to_contact_s": "{:.1f} s", "contact_rate": "{:.0%}", "bad_rate": "{:.0%}",
            "energy_mj": "{:.0f} mJ"}
     ptxt = {"servo_success_rate": "68% (250 trials)", "classification_accuracy": "90%",
-            "mean_offset_mm": "5 mm", "mean_time_to_contact_s": "~1 min"}
-    for key in SUMMARY_KEYS + ("contact_rate", "bad_rate", "energy_mj"):
+            "offset_success_mm": "5 mm", "mean_time_to_contact_s": "~1 min"}
+    for key in SUMMARY_KEYS + EXTRA_KEYS:
         e = summary[key]
         f = fmt[key]
         val = f.format(e["value"]) if e["value"] == e["value"] else "-"
@@ -159,14 +169,35 @@ def success_zones(arm):
     return (r[:, None, :2] + signs[None] * half[:, None]) * 1e3
 
 
+def success_circles(arm):
+    """f64[4, 3] (x, y, radius) in mm, world: where the plug's centre counts under the 4 mm rule."""
+    import numpy as np
+    r = np.asarray(arm.socket_rects, np.float64)
+    return np.column_stack([r[:, :2] * 1e3, np.full(len(r), arm.spec.ctrl.success_radius * 1e3)])
+
+
 def plots(records: list[dict], loop, out: Path) -> list[Path]:
+    """contacts.png (the three success zones: perimeter dashed, painted outline, 4 mm circle),
+    success_by_target.png and histograms.png of a trials folder."""
     from neurojax.experiments import record_plots as plots_sweep
     from robot import socketboard
     outlines = socketboard.socket_outlines(loop.rig.scene) * 1e3
+    radius = loop.arm.spec.ctrl.success_radius * 1e3
     return [plots_sweep.contact_scatter(records, outlines, out / "contacts.png", labels=socketboard.SOCKETS,
-                                        zones=success_zones(loop.arm)),
+                                        zones=success_zones(loop.arm), zone_label="perimeter rule (paper)",
+                                        outline_label="outline rule", circles=success_circles(loop.arm),
+                                        circle_label=f"{radius:g} mm rule"),
             plots_sweep.success_by_target(records, out / "success_by_target.png"),
             plots_sweep.histograms(records, ["offset_mm", "time_to_contact_s"], out / "histograms.png")]
+
+
+def provenance(cfg: TrialsConfig, sets) -> dict:
+    """`provenance.collect` of a trials run: its three config files, classifier weights and every --set."""
+    from neurojax.experiments import provenance as prov
+    from neurojax.paper import load_config
+    weights = load_config(cfg.pipeline_config, list(cfg.overrides.pipeline)).classifier.weights
+    return prov.collect({"paper.toml": cfg.pipeline_config, "robot.toml": cfg.robot_config, "scene.toml": None},
+                        weights, list(sets))
 
 
 def render_strip(cfg: TrialsConfig, items: list[dict], k: int, path: Path, frames: int = 8) -> Path:
@@ -225,7 +256,7 @@ def render_strip(cfg: TrialsConfig, items: list[dict], k: int, path: Path, frame
         q = qs.get(t, qs[max(qs)])
         kin = rarm.forward_kinematics(loop.arm, q)
         pose = camera.Pose(jnp.asarray(kin.cam_pos, jnp.float32),
-                           jnp.asarray(kin.cam_mat * np.array([1.0, -1.0, -1.0]), jnp.float32))
+                           jnp.asarray(kin.cam_mat, jnp.float32))
         axes[2, j].imshow(np.asarray(camera.render(loop.board, loop.cam, pose)), cmap="gray")
         lo = max(0, t - 4)
         axes[3, j].imshow(spikes["input"][lo:t + 1].sum(0) + 0, cmap="magma")

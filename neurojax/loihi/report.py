@@ -1,17 +1,13 @@
 """One report of a Network on Loihi: resources, both partitions, energy and latency beside the paper."""
 from __future__ import annotations
 
-
-
+from neurojax.engine import config as nconfig
 from neurojax.loihi.energy import activity, calibrate, step_cost
 from neurojax.loihi.hardware import Hardware, load_hardware
 from neurojax.loihi.partition import partition
 from neurojax.loihi.resources import connection_resources, population_resources
 
-# The paper's Loihi 2 figures (sections "Running on Loihi 2" and the profiler table).
-PAPER = {"neurons": 30000, "cores": "250-300", "chips": "2-3", "power_w_total": 0.88,
-         "power_w_dynamic": 0.67, "power_w_static": 0.22, "latency_ms_per_step": 88.0,
-         "energy_mj_per_step_dynamic": 59.0, "energy_mj_per_step_total": 78.0}
+PAPER = nconfig.read_table(nconfig.config_dir() / "paper_results.toml")["loihi"]  # the paper's Loihi 2 figures
 
 
 def report(net, spikes: dict | None = None, hw: Hardware | None = None, calibration=None) -> dict:

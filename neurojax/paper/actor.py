@@ -38,6 +38,7 @@ class ActorConfig:
     latch_neuron: NeuronConfig = dataclasses.field(
         default_factory=lambda: NeuronConfig(model="lif", du=2048, dv=2048, vth=4))
     latch_self: int = dataclasses.field(default=8, metadata=rng(0, 255))
+    latch_release: int = dataclasses.field(default=-255, metadata=rng(-256, 0))  # EB2 CoS -> latch: contact ends the hold
 
 
 def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:
@@ -66,5 +67,5 @@ def actor(cfg: ActorConfig, shape) -> Component:
         conns += [Connect("actor", "descend", Dense(weights=down)),
                   Connect("descend", "descend", OneToOne(weight=cfg.latch_self), "descend.hold"),
                   Connect("descend", "actor", Dense(weights=hold)),
-                  Connect("eb2_cos", "descend", OneToOne(weight=-255))]
+                  Connect("eb2_cos", "descend", OneToOne(weight=cfg.latch_release))]
     return Component(pops, tuple(conns))

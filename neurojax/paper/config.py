@@ -13,6 +13,10 @@ from neurojax.paper.relational import RelationalConfig
 from neurojax.paper.servo_tracking import TrackingConfig
 
 
+# The classifier's output order, the network's class order; the world's socket list must equal it
+# (robot.socketboard.SOCKETS, checked where the two meet: neurojax.experiments).
+CLASSES: tuple[str, ...] = ("usb", "ethernet", "hdmi", "displayport")
+
 @dataclasses.dataclass(frozen=True)
 class InputConfig:
     """The 80x80 input LIF field that turns each event frame into spikes (paper, Data Capture)."""
@@ -44,7 +48,7 @@ class ClassifierLinkConfig:
 class RunConfig:
     """Defaults of a home-pose run (`neurojax run`)."""
 
-    target: str = dataclasses.field(default="usb", metadata=choices("usb", "ethernet", "hdmi", "displayport"))
+    target: str = dataclasses.field(default="usb", metadata=choices(*CLASSES))
     steps: int = dataclasses.field(default=300, metadata=rng(1, 100000))
     seed: int = dataclasses.field(default=0, metadata=rng(0, 2**31 - 1))
     numerics: str = dataclasses.field(default="fixed", metadata=choices("fixed", "float"))

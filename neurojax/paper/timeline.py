@@ -1,6 +1,8 @@
 """Read the pipeline's event timeline off recorded spikes (host side, numpy)."""
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from neurojax.paper.actor import DIRECTIONS
@@ -71,3 +73,50 @@ def timeline(spikes: dict[str, np.ndarray], classes: tuple[str, ...], labels: np
         "eb2_onset_step": onset,
         "actor_output": [int(v) for v in window.any(axis=0)] if onset else [0] * len(DIRECTIONS),
     }
+
+
+class Event(NamedTuple):
+    """One moment of a run's timeline: its step, a short label (figures) and the rest of its line (console)."""
+    step: int
+    label: str
+    detail: str = ""
+
+
+def _classification_runs(classifications: list[dict]) -> list[tuple[int, int, str, int]]:
+    """Successive classifications of one class merged: (first step, last step, class, count)."""
+    runs: list[list] = []
+    for c in classifications:
+        if runs and runs[-1][2] == c["class"]:
+            runs[-1][1], runs[-1][3] = c["step"], runs[-1][3] + 1
+        else:
+            runs.append([c["step"], c["step"], c["class"], 1])
+    return [tuple(r) for r in runs]
+
+
+def events(tl: dict) -> list[Event]:
+    """Every event of timeline `tl` in time order: first DNF spike, each peak, each change of class,
+    each CoD, CoS, the precondition's release and EB2's onset."""
+    out = []
+    if tl["first_dnf_spike_step"] is not None:
+        out.append(Event(tl["first_dnf_spike_step"], "first DNF spike"))
+    for i, (socket, step) in enumerate(zip(tl["visited"], tl["visit_steps"])):
+        out.append(Event(step, f"peak on {socket}", "(the selective peak forms)" if i == 0 else "(the peak moves)"))
+    for first_step, last, cls, n in _classification_runs(tl["classifications"]):
+        more = f"({n} times, last at step {last})" if n > 1 else ""
+        out.append(Event(first_step, f"classified {cls}", more))
+    for i, step in enumerate(tl["cod_steps"]):
+        out.append(Event(step, f"CoD {i + 1}", "(mismatch: the memory inhibits this socket)"))
+    for key, label, detail in (("cos_step", "CoS", "(match: the target is found)"),
+                               ("precondition_release_step", "precondition off", ""),
+                               ("eb2_onset_step", "EB2 on", "(servoing starts)")):
+        if tl[key] is not None:
+            out.append(Event(tl[key], label, detail))
+    return sorted(out, key=lambda e: e.step)
+
+
+def first_spike_table(first_spike: dict[str, int | None], columns: int = 4) -> str:
+    """Populations and the step of their first spike, earliest first, "never" for silent ones."""
+    order = sorted(first_spike.items(), key=lambda kv: (kv[1] is None, kv[1] or 0, kv[0]))
+    width = max((len(k) for k in first_spike), default=0)
+    cells = [f"{name:<{width}} {'never' if step is None else step:>5}" for name, step in order]
+    return "\n".join("  " + "   ".join(cells[i:i + columns]) for i in range(0, len(cells), columns))

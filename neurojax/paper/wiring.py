@@ -14,11 +14,10 @@ from neurojax.engine.connections import Dense, OneToAll, OneToOne
 from neurojax.paper.dnf import memory, selective
 from neurojax.engine.network import Connect, Network, NetworkSpec, build
 from neurojax.paper.nsm import nsm
-from neurojax.paper.config import PipelineConfig, ReadoutConfig
+from neurojax.paper.config import CLASSES, PipelineConfig, ReadoutConfig
 from neurojax.paper.relational import gating
 from neurojax.paper.servo_tracking import tracking
 
-CLASSES = ("usb", "ethernet", "hdmi", "displayport")
 INPUTS = ("events", "user", "contact")
 
 

@@ -43,7 +43,8 @@ FIXED_RUN_KEYS = {"run.target": "--targets", "run.seed": "--seed/--trials", "run
 RIG_SECTIONS = ("camera.", "dvs.", "tremor.", "scene.")
 HOME_METRICS = ("final_selection_rate", "cos_rate", "mean_eb2_onset_step", "classification_accuracy",
                 "spikes_per_step", "energy_mj")
-ROBOT_METRICS = ("servo_success_rate", "classification_accuracy", "mean_offset_mm", "mean_time_to_contact_s")
+ROBOT_METRICS = ("servo_success_rate", "servo_success_rate_outline", "servo_success_rate_4mm",
+                 "classification_accuracy", "mean_offset_mm", "offset_success_mm", "mean_time_to_contact_s")
 
 
 # ------------------------------------------------------------------------------------ points
@@ -455,7 +456,8 @@ def robot_chunk_runner(keys: Sequence[str], build_loop: Callable[[list[str]], An
                        targets: Sequence[str], energy: bool = False, timing: Timing | None = None) -> Callable:
     """run_chunk for robot scans: each point's Loop (`build_loop(overrides)`) runs every trial
     (seeds x targets) in one `neurojax.experiments.closed_loop.run_batch` call; the row holds `experiments.trials.summarize`'s
-    success rate, classification accuracy, offset and time (values; 95 % intervals as lists)."""
+    success rates under the three rules, classification accuracy, offsets and time (values; 95 % intervals
+    as lists), and `by_target`: target -> rule -> success rate."""
     from neurojax.experiments.trials import summarize
     from neurojax.experiments import closed_loop as rtrial
 
@@ -472,12 +474,14 @@ def robot_chunk_runner(keys: Sequence[str], build_loop: Callable[[list[str]], An
             if timing is not None:
                 timing.run_s += time.monotonic() - t0
                 timing.point_trials += len(tr_seeds)
-            recs = [rtrial.record(loop, log, i, g, em) for i, g in enumerate(tr_targets)]
+            recs = [{"seed": sd, "target": g, **rtrial.record(loop, log, i, g, em)}
+                    for i, (sd, g) in enumerate(zip(tr_seeds, tr_targets))]
             s = summarize(recs)
             row = {"trials": len(recs)}
             for k in ROBOT_METRICS + ("contact_rate", "energy_mj"):
                 row[k] = s[k]["value"]
                 row[f"{k}_ci95"] = list(s[k]["ci95"])
+            row["by_target"] = {g: {k: c["value"] for k, c in cells.items()} for g, cells in s["by_target"].items()}
             row["visited"] = [r["visited"] for r in recs]
             rows.append(row)
         return rows

@@ -5,7 +5,9 @@ list of items (plain dicts such as {"trial": 3, "seed": 3, "target": "usb"}) and
 callable that simulates a list of items in one batched, compiled call. Each finished chunk is
 appended to `out_dir/records.csv` and fsynced, so an interrupted sweep loses only the chunk in
 flight; `resume=True` skips the items already recorded. `out_dir/meta.json` holds the sweep's
-arguments and a resume with different arguments is refused. Format and semantics: docs/sweeps.md.
+arguments and its provenance (code, configs, weights: `neurojax.experiments.provenance`); a resume
+with different arguments, or another commit, config or weights unless allowed, is refused. Format
+and semantics: docs/sweeps.md.
 """
 from __future__ import annotations
 
@@ -27,6 +29,7 @@ import numpy as np
 RECORDS = "records.csv"
 META = "meta.json"
 META_VERSION = 1
+PROVENANCE, RESUMED = "provenance", "resumed"   # meta.json: the first run's provenance, then each resume's
 
 _INT = re.compile(r"[+-]?\d+")
 _BOOLS = {"true": True, "false": False}
@@ -236,7 +239,7 @@ def sweep_meta(items: Sequence[Mapping], key_fields: Sequence[str], meta: Mappin
     memory) because each record depends only on its item.
     """
     user = _canonical(dict(meta or {}))
-    reserved = {"neurojax_sweep", "key_fields", "n_items", "items_sha256"} & set(user)
+    reserved = {"neurojax_sweep", "key_fields", "n_items", "items_sha256", PROVENANCE, RESUMED} & set(user)
     if reserved:
         raise SweepError(f"meta may not use the reserved fields {sorted(reserved)}")
     return {"neurojax_sweep": META_VERSION, "key_fields": list(key_fields), "n_items": len(items),
@@ -263,13 +266,15 @@ def meta_differences(old: Mapping, new: Mapping) -> list[str]:
     return [f"{k}: {old.get(k, missing)!r} -> {new.get(k, missing)!r}" for k in fields if not same(k)]
 
 
-def _check_meta(path: Path, new: Mapping) -> None:
+def _check_meta(path: Path, new: Mapping) -> dict:
+    """The recorded meta.json, after checking its arguments (provenance apart) equal `new`."""
     old = json.loads(path.read_text(encoding="utf-8"))
-    diffs = meta_differences(old, new)
+    diffs = meta_differences({k: v for k, v in old.items() if k not in (PROVENANCE, RESUMED)}, new)
     if diffs:
         raise SweepError(f"cannot resume the sweep in {path.parent}: its arguments differ from the "
                          f"recorded ones in {path.name} ({'; '.join(diffs)}); rerun with the original "
                          "arguments or choose another --out")
+    return old
 
 
 # ---------------------------------------------------------------------------------------------
@@ -346,24 +351,42 @@ def _chunk_records(run_chunk: Callable, chunk: list[dict]) -> list[dict]:
     return [_merge(it, rec, i) for i, (it, rec) in enumerate(zip(chunk, records))]
 
 
-def _prepare(out: Path, meta: dict, key_fields: Sequence[str], resume: bool) -> set[tuple[str, ...]]:
-    """Create or check `out`, write or check meta.json; return the keys already recorded."""
-    out.mkdir(parents=True, exist_ok=True)
+def check_resumable(out_dir: str | Path, resume: bool, provenance: Mapping | None = None,
+                    allow_provenance_change: bool = False) -> None:
+    """The checks of `run_sweep` that need no items, cheap enough to call before building anything:
+    without `resume`, `out_dir` holds no records; with it, there is a sweep to resume and (given a
+    `provenance`) its commit, configs and weights are unchanged unless `allow_provenance_change`."""
+    from neurojax.experiments.provenance import check_resume
+    out = Path(out_dir)
     csv_path, meta_path = out / RECORDS, out / META
     if not resume:
         if read_records_count(csv_path):
             raise SweepError(f"{csv_path} already holds records; pass --resume to continue that "
                              "sweep or choose another --out (records are never overwritten)")
+        return
+    if not meta_path.is_file():
+        if read_records_count(csv_path):
+            raise SweepError(f"cannot resume {out}: it has {RECORDS} but no {META} to check the "
+                             "arguments against; choose another --out")
+        raise SweepError(f"--resume: {out} holds no sweep to resume (no {META}); run without --resume")
+    if provenance is not None:
+        old = json.loads(meta_path.read_text(encoding="utf-8"))
+        check_resume(old.get(PROVENANCE), provenance, out, allow_provenance_change)
+
+
+def _prepare(out: Path, meta: dict, key_fields: Sequence[str], resume: bool, provenance: Mapping | None = None,
+             allow_provenance_change: bool = False) -> set[tuple[str, ...]]:
+    """Create or check `out`, write or check meta.json (and provenance); return the keys already recorded."""
+    csv_path, meta_path = out / RECORDS, out / META
+    check_resumable(out, resume, provenance, allow_provenance_change)
+    out.mkdir(parents=True, exist_ok=True)
+    if not resume:
         csv_path.unlink(missing_ok=True)
-        _write_json(meta_path, meta)
+        _write_json(meta_path, {**meta, PROVENANCE: dict(provenance)} if provenance is not None else meta)
         return set()
-    if meta_path.is_file():
-        _check_meta(meta_path, meta)
-    elif read_records_count(csv_path):
-        raise SweepError(f"cannot resume {out}: it has {RECORDS} but no {META} to check the "
-                         "arguments against; choose another --out")
-    else:
-        _write_json(meta_path, meta)
+    old = _check_meta(meta_path, meta)
+    if provenance is not None:
+        _write_json(meta_path, {**old, RESUMED: [*old.get(RESUMED, []), dict(provenance)]})
     if _repair_tail(csv_path):
         sys.stderr.write(f"warning: dropped a partial last line of {csv_path}\n")
     header, rows = _read_rows(csv_path)
@@ -377,7 +400,8 @@ def _prepare(out: Path, meta: dict, key_fields: Sequence[str], resume: bool) -> 
 def run_sweep(run_chunk: Callable[[list[dict]], Sequence[Mapping]], items: Sequence[Mapping],
               out_dir: str | Path, chunk_size: int, resume: bool, key_fields: Sequence[str],
               progress: bool = True, *, meta: Mapping | None = None, unit: str = "trials",
-              stream: TextIO | None = None) -> list[dict]:
+              stream: TextIO | None = None, provenance: Mapping | None = None,
+              allow_provenance_change: bool = False) -> list[dict]:
     """Run `items` through `run_chunk` in chunks, appending each chunk's records to records.csv.
 
     Args:
@@ -395,20 +419,27 @@ def run_sweep(run_chunk: Callable[[list[dict]], Sequence[Mapping]], items: Seque
       meta: the caller's arguments (JSON-able: config path, overrides, seed, ...), stored in
         meta.json with the items' digest; a resume whose arguments differ is refused by field name.
       unit: what the progress line counts ("trials", "points").
+      provenance: `neurojax.experiments.provenance.collect()` of this process, stored in meta.json;
+        a resume whose commit, configs or weights differ is refused unless `allow_provenance_change`
+        (then this provenance is appended to meta.json's `resumed`).
     Returns: every record in records.csv, decoded (`read_records`), in file order.
-    Raises: SweepError for existing records without resume, changed arguments or malformed
-      records; whatever `run_chunk` raises, after the chunks before it are on disk.
+    Raises: SweepError for existing records without resume, a resume with nothing to resume,
+      changed arguments or malformed records; ProvenanceError for a changed provenance; whatever
+      `run_chunk` raises, after the chunks before it are on disk (on KeyboardInterrupt, after a line
+      saying how many items are recorded).
     """
     if chunk_size < 1:
         raise SweepError(f"chunk_size must be >= 1, got {chunk_size}")
     items = [dict(it) for it in items]
     _check_items(items, key_fields)
     out = Path(out_dir)
-    done_keys = _prepare(out, sweep_meta(items, key_fields, meta), key_fields, resume)
+    done_keys = _prepare(out, sweep_meta(items, key_fields, meta), key_fields, resume, provenance,
+                         allow_provenance_change)
     todo = [it for it in items if item_key(it, key_fields) not in done_keys]
     stream = stream or sys.stderr
     tty = bool(getattr(stream, "isatty", lambda: False)())
     done, ran, t0 = len(items) - len(todo), 0, time.monotonic()
+    interrupted = False
     try:
         if progress:
             _show(stream, progress_line(done, len(items), ran, 0.0, unit), tty)
@@ -418,8 +449,18 @@ def run_sweep(run_chunk: Callable[[list[dict]], Sequence[Mapping]], items: Seque
             done, ran = done + len(chunk), ran + len(chunk)
             if progress:
                 _show(stream, progress_line(done, len(items), ran, time.monotonic() - t0, unit), tty)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
         if progress and tty:
             stream.write("\n")
-            stream.flush()
+        if interrupted:
+            stream.write(interrupted_line(read_records_count(out / RECORDS), len(items), out) + "\n")
+        stream.flush()
     return read_records(out / RECORDS)
+
+
+def interrupted_line(done: int, total: int, out: Path) -> str:
+    """What an interrupted sweep tells its user: how much is on disk and how to continue."""
+    return f"interrupted: {done} of {total} recorded in {out}; rerun with --resume"

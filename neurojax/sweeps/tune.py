@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 from typing import Any, Callable, NamedTuple, Sequence
 
@@ -265,57 +264,29 @@ def _fmt(v) -> str:
 
 
 def write_tuned_config(best: dict, path: str | Path, config=None, header: str = "") -> Path:
-    """Write `config` (default configs/paper.toml) with only the `best` values changed, each line
-    commented "tuned: was X"; the result is checked to load to the same config as the overrides."""
-    import tomllib
-
+    """Write a config that extends `config` (default the shipped paper.toml) and lists only the `best` values
+    that differ from it, each commented with the value it replaces; checked to load as the overrides do."""
     from neurojax.engine import config as nconfig
     from neurojax.paper import load_config
     src = Path(config) if config else nconfig.config_dir() / "paper.toml"
-    lines = src.read_text().splitlines()
-    raw = tomllib.loads(src.read_text())
-    done = set()
-    section: list[str] = []
-    for i, line in enumerate(lines):
-        m = re.match(r"^\s*\[([^\[\]]+)\]\s*(#.*)?$", line)
-        if m:
-            section = [s.strip() for s in m.group(1).split(".")]
-            continue
-        for key, value in best.items():
-            parts = key.split(".")
-            if key in done or parts[:len(section)] != section:
-                continue
-            rest = parts[len(section):]
-            old = raw
-            for part in parts:
-                old = old[part]
-            if old == value:
-                done.add(key)
-                continue
-            code, sep, comment = line.partition("#")
-            if len(rest) == 1:
-                m2 = re.match(rf"^(\s*{re.escape(rest[0])}\s*=\s*)(\S+)(\s*)$", code)
-                if not m2:
-                    continue
-                code = m2.group(1) + _fmt(value) + m2.group(3)
-            elif len(rest) == 2 and re.match(rf"^\s*{re.escape(rest[0])}\s*=\s*\{{", code):
-                code, n = re.subn(rf"(\b{re.escape(rest[1])}\s*=\s*)([-+0-9.eE]+)",
-                                  lambda mm: mm.group(1) + _fmt(value), code, count=1)
-                if not n:
-                    continue
-            else:
-                continue
-            note = f"tuned: was {_fmt(old)}"
-            line = (code + "# " + note + "; " + comment.lstrip()) if sep else (code.rstrip() + f"  # {note}")
-            lines[i] = line
-            done.add(key)
-    missing = [k for k in best if k not in done]
-    if missing:
-        raise ValueError(f"could not place {missing} in {src} (only plain values and inline tables are edited)")
-    text = (header.rstrip() + "\n" if header else "") + "\n".join(lines) + "\n"
+    base = nconfig.read_table(src)
+    shipped = src.resolve() == (nconfig.config_dir() / src.name).resolve()
+    sections: dict[str, list[str]] = {}
+    for key, value in best.items():
+        *table, name = key.split(".")
+        old = base
+        for part in key.split("."):
+            old = old.get(part) if isinstance(old, dict) else None
+        if old != value:
+            was = "unset" if old is None else _fmt(old)
+            sections.setdefault(".".join(table), []).append(f"{name} = {_fmt(value)}  # tuned: was {was}")
+    lines = [header.rstrip()] if header else []
+    lines.append(f"extends = {json.dumps(src.name if shipped else str(src.resolve()))}")
+    for table, entries in sections.items():
+        lines += ["", f"[{table}]", *entries] if table else entries
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
+    path.write_text("\n".join(lines) + "\n")
     want = load_config(src, [f"{k}={json.dumps(v)}" for k, v in best.items()])
     if load_config(path) != want:
         raise ValueError(f"{path}: written config differs from {src} with the tuned overrides")

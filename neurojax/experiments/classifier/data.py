@@ -74,13 +74,14 @@ def held_out_seeds(seed: int, n_scenes: int) -> np.ndarray:
 
 @lru_cache(maxsize=4)
 def _sensor(bins: int, rig_path: str | None, unroll: bool = True):
-    from robot import camera, socketboard
+    from robot import camera, event_camera, socketboard
 
     rig = camera.load_rig(rig_path)
     board = socketboard.make_board(rig.scene)
     cam = camera.make_camera(rig.camera)
     params = dvs.make_params(rig.dvs, cam.height, cam.width)
     home = camera.home_pose(rig)
+    kernel = event_camera.resolve_kernel(rig.camera.kernel)
     # which 40x40 quadrant (row, col) of the 80x80 field holds each socket, SOCKETS order
     pts = np.concatenate([socketboard.socket_centres(rig.scene), np.zeros((4, 1))], 1)
     uv = np.asarray(camera.project(cam, home, jnp.asarray(pts, jnp.float32)))
@@ -117,7 +118,8 @@ def _sensor(bins: int, rig_path: str | None, unroll: bool = True):
 
         def body(st, b):
             poses = camera.tremor_poses(pose, tremor, camera.bin_times(b.astype(jnp.float32) * bin_s, n_sub, bin_s))
-            st, _, s = camera.frame_bin(board, cam, p, st, jax.random.fold_in(k_bins, b), poses, unroll)
+            st, _, s = event_camera.frame_bin(board, cam, p, st, jax.random.fold_in(k_bins, b), poses,
+                                              kernel=kernel, unroll=unroll)
             return st, s
 
         return jax.lax.scan(body, st, jnp.arange(bins))[1]
@@ -131,11 +133,13 @@ def _cfg_array(cfg: DataConfig) -> jnp.ndarray:
                         cfg.contrast_spread, cfg.mismatch_max, cfg.shot_rate_max_hz], jnp.float32)
 
 
-def make_scenes(cfg: DataConfig, seeds, rig_path: str | None = None, unroll: bool = True) -> np.ndarray:
+def make_scenes(cfg: DataConfig, seeds, rig_path: str | None = None, unroll: bool = True,
+                on_chunk=None) -> np.ndarray:
     """Sense scenes: bool[n, bins, 80, 80] DVS spikes, one scene per integer seed in `seeds`.
 
     Scenes are rendered CHUNK at a time (the last chunk padded), so a scene's events depend only on
     its seed, never on its neighbours or on n. unroll=False compiles faster and runs slower (tests).
+    `on_chunk(k)`, if given, is called with the k scenes each chunk sensed (a progress line).
     """
     run, _, _ = _sensor(cfg.bins, rig_path, unroll)
     seeds = np.asarray(seeds, np.int64).reshape(-1)
@@ -145,6 +149,8 @@ def make_scenes(cfg: DataConfig, seeds, rig_path: str | None = None, unroll: boo
         pad = np.concatenate([chunk, np.repeat(chunk[-1:], CHUNK - chunk.size)])
         keys = jnp.stack([jax.random.PRNGKey(int(s)) for s in pad])
         out.append(np.asarray(run(keys, _cfg_array(cfg)))[:chunk.size])
+        if on_chunk is not None:
+            on_chunk(chunk.size)
     return np.concatenate(out) if out else np.zeros((0, cfg.bins, 80, 80), bool)
 
 
@@ -274,19 +280,19 @@ def samples_from_scenes(cfg: DataConfig, seeds, scenes: np.ndarray, rig_path: st
 
 
 def make_dataset(cfg: DataConfig, seeds, rig_path: str | None = None,
-                 unroll: bool = True) -> tuple[np.ndarray, np.ndarray]:
+                 unroll: bool = True, on_chunk=None) -> tuple[np.ndarray, np.ndarray]:
     """Samples of the scenes `seeds`: x bool[4n, T, 40, 40] gated socket events, y int32[4n] class.
 
     Class k is robot.socketboard.SOCKETS[k] (usb, ethernet, hdmi, displayport); sample 4i + k
     is socket k of scene seeds[i].
     """
-    return samples_from_scenes(cfg, seeds, make_scenes(cfg, seeds, rig_path, unroll), rig_path, unroll)
+    return samples_from_scenes(cfg, seeds, make_scenes(cfg, seeds, rig_path, unroll, on_chunk), rig_path, unroll)
 
 
-def cached_dataset(cfg: DataConfig, seeds, cache_dir=None, rig_path: str | None = None):
+def cached_dataset(cfg: DataConfig, seeds, cache_dir=None, rig_path: str | None = None, on_chunk=None):
     """`make_dataset`, with the sensed scenes (the costly part) memoised in `cache_dir` if given."""
     if cache_dir is None:
-        return make_dataset(cfg, seeds, rig_path)
+        return make_dataset(cfg, seeds, rig_path, on_chunk=on_chunk)
     import hashlib
     import json
     from pathlib import Path
@@ -297,8 +303,10 @@ def cached_dataset(cfg: DataConfig, seeds, cache_dir=None, rig_path: str | None 
     path = Path(cache_dir) / f"raw_{hashlib.sha1(tag.encode()).hexdigest()[:16]}.npz"
     if path.is_file():
         scenes = np.load(path)["scenes"]
+        if on_chunk is not None:
+            on_chunk(len(scenes))
     else:
-        scenes = make_scenes(cfg, seeds, rig_path)
+        scenes = make_scenes(cfg, seeds, rig_path, on_chunk=on_chunk)
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(path, scenes=scenes)
     return samples_from_scenes(cfg, seeds, scenes, rig_path)

@@ -43,10 +43,13 @@ def jitter_batch(g: np.random.Generator, x: np.ndarray, shift_px: int, dropout: 
     return out
 
 
-def make_train_data(cfg: ClassifierConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The training samples of `cfg`: bool[n_train, T, 40, 40] and int32[n_train] (4 per scene)."""
+def make_train_data(cfg: ClassifierConfig, on_chunk=None) -> tuple[np.ndarray, np.ndarray]:
+    """The training samples of `cfg`: bool[n_train, T, 40, 40] and int32[n_train] (4 per scene).
+
+    `on_chunk(k)` is called with the k scenes sensed by each chunk (a progress line)."""
     n_scenes = -(-cfg.train.n_train // 4)
-    x, y = cdata.cached_dataset(cfg.data, cdata.train_seeds(cfg.train.seed, n_scenes), cfg.train.cache_dir or None)
+    x, y = cdata.cached_dataset(cfg.data, cdata.train_seeds(cfg.train.seed, n_scenes), cfg.train.cache_dir or None,
+                                on_chunk=on_chunk)
     return x[:cfg.train.n_train], y[:cfg.train.n_train]
 
 
@@ -55,9 +58,11 @@ def eval_seeds(cfg: ClassifierConfig) -> np.ndarray:
     return cdata.held_out_seeds(cfg.eval.seed, -(-cfg.eval.n_test // 4))
 
 
-def make_test_data(cfg: ClassifierConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The held-out samples of `cfg`: sample 4i + k is quadrant k of scene eval_seeds(cfg)[i]."""
-    x, y = cdata.cached_dataset(cfg.data, eval_seeds(cfg), cfg.train.cache_dir or None)
+def make_test_data(cfg: ClassifierConfig, on_chunk=None) -> tuple[np.ndarray, np.ndarray]:
+    """The held-out samples of `cfg`: sample 4i + k is quadrant k of scene eval_seeds(cfg)[i].
+
+    `on_chunk(k)` is called with the k scenes sensed by each chunk (a progress line)."""
+    x, y = cdata.cached_dataset(cfg.data, eval_seeds(cfg), cfg.train.cache_dir or None, on_chunk=on_chunk)
     return x[:cfg.eval.n_test], y[:cfg.eval.n_test]
 
 

@@ -46,8 +46,8 @@ def test_verify_lava_bad_file(tmp_path, capsys):
 def test_verify_lava_never_suggests_unpickling(tmp_path, capsys):
     """Issue 17, 8: numpy's hint to load with allow_pickle must never reach a user."""
     np.save(tmp_path / "array.npy", np.arange(3))
-    np.savez(tmp_path / "pickled.npz", meta=np.array([{"cmd": "lif"}], dtype=object), u=np.zeros(3))
-    for name in ("array.npy", "pickled.npz"):
+    np.savez(tmp_path / "objects.npz", meta=np.array([{"cmd": "lif"}], dtype=object), u=np.zeros(3))
+    for name in ("array.npy", "objects.npz"):
         assert main(["verify-lava", str(tmp_path / name)]) == 1
         out, err = capsys.readouterr()
         assert f"{tmp_path / name} is not a Lava trace file" in out and "pickle" not in (out + err).lower()

@@ -35,3 +35,25 @@ def test_ethernet_is_found_after_mismatches_and_the_memory_moves_the_peak(tmp_pa
     assert len(s["visited"]) == len(set(s["visited"])) >= 2  # each CoD moves the peak to a new socket
     assert s["visited"][-1] == "ethernet" == s["final_selection"]
     assert s["actor_output"] == [0, 1, 0, 0, 1]
+
+
+def test_the_chunked_run_equals_one_compiled_call():
+    """`neurojax run` senses and simulates a chunk of steps per call (progress, Ctrl-C between calls):
+    its events and every probe equal one `make_home_events` + `run_home` call, bit for bit."""
+    import jax
+    import numpy as np
+
+    from neurojax.experiments import home_pose as home
+    from neurojax.experiments.closed_loop import CPU_RIG
+    from neurojax.paper import build_pipeline, load_config
+
+    cfg = load_config(None)
+    rig = home.load_rig(cfg.run.scene, CPU_RIG)
+    pipe = build_pipeline(cfg, probes=("selective.s", "memory.v", "eb1_cod.s", "actor.s"))
+    key, steps = jax.random.PRNGKey(3), 23   # 3 chunks of 10, the last cut
+    done = []
+    events, out = home.sense_and_run(pipe, rig, key, steps, "ethernet", done.append)
+    ref_events = np.asarray(jax.jit(home.make_home_events(rig), static_argnums=1)(key, steps))
+    ref = home.run_home(pipe, ref_events, "ethernet")
+    assert done == [10, 20, 23] and np.array_equal(events, ref_events)
+    assert out.keys() == ref.keys() and all(np.array_equal(out[k], ref[k]) for k in ref)

@@ -118,3 +118,10 @@ def test_write_adds_the_key(tmp_path):
     assert json.loads(path.read_text()) == {"n": 1, "provenance": {"git_commit": "x"}}
     assert "commit x" in prov.describe({"git_commit": "x", "dirty": False})
     assert prov.describe(None).startswith("provenance: not recorded")
+
+
+def test_a_config_that_extends_another_hashes_both(tmp_path):
+    child = tmp_path / "child.toml"
+    child.write_text('extends = "paper.toml"\n[run]\nsteps = 7\n')
+    p = prov.collect({"paper.toml": child}, "", [])
+    assert list(p["config_sha256"]) == [str(child), "configs/paper.toml"]

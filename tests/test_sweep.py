@@ -257,21 +257,23 @@ def test_interrupt_says_how_much_is_recorded_and_reraises(tmp_path):
             raise KeyboardInterrupt
         return [_result(it) for it in chunk]
 
-    stream = io.StringIO()
-    with pytest.raises(KeyboardInterrupt):
-        sweep.run_sweep(run, _items(), tmp_path, 3, False, KEY, stream=stream)
-    assert stream.getvalue().splitlines()[-1] == f"interrupted: 6 of 10 recorded in {tmp_path}; rerun with --resume"
+    with pytest.raises(KeyboardInterrupt) as err:
+        sweep.run_sweep(run, _items(), tmp_path, 3, False, KEY, progress=False)
+    assert str(err.value) == f"interrupted: 6 of 10 recorded in {tmp_path}; rerun with --resume"
 
 
-def test_cli_exits_130_on_interrupt(monkeypatch):
+def test_cli_prints_the_interrupt_line_and_exits_130(tmp_path, monkeypatch, capsys):
     from neurojax import cli
     from neurojax.cli import report
 
     def interrupted(args):
-        raise KeyboardInterrupt
+        sweep.run_sweep(lambda chunk: (_ for _ in ()).throw(KeyboardInterrupt), _items(2), tmp_path, 1, False, KEY,
+                        progress=False)
 
     monkeypatch.setattr(report, "main", interrupted)
     assert cli.main(["report", "somewhere"]) == 130
+    assert capsys.readouterr().err.strip() == (f"neurojax report: interrupted: 0 of 2 recorded in {tmp_path}; "
+                                               "rerun with --resume")
 
 
 def test_contact_scatter_draws_circles(tmp_path):

@@ -164,3 +164,46 @@ def test_summary_has_every_rule_overall_and_per_target(tmp_path, loop):
     assert all(p.is_file() and p.read_bytes()[:4] == b"\x89PNG" for p in paths)
     circles = cmd.success_circles(loop.arm)
     assert np.allclose(circles[:, :2], np.asarray(loop.arm.socket_rects)[:, :2] * 1e3) and np.all(circles[:, 2] == 4.0)
+
+
+def test_a_trial_does_not_depend_on_the_batch_it_runs_in(loop):
+    """Seed 0 alone and second in a batch of three: the same DVS state bit for bit from the first bin on,
+    and the same step log. (Arrays baked into the compiled step as constants were simplified differently
+    per batch size: 1-ulp differences in the rendered frame flipped DVS events ~150 steps later.)"""
+    import jax
+    import jax.numpy as jnp
+    from robot import arm as rarm
+    ks = [trial._keys(s) for s in (1, 0, 2)]
+    obs = []
+    for k in ks:
+        forces = np.asarray(trial._vib_batch(loop, k[3][None], jnp.int32(0)), float)[0]
+        obs.append(rarm.step_native(loop.arm, rarm.reset(loop.arm, k[0]), np.zeros(5, np.int32), forces)[1])
+    args = [jnp.stack(x) for x in ([k[1] for k in ks], [k[4] for k in ks], [o.cam_pos for o in obs],
+                                   [o.cam_mat for o in obs])]
+    init = trial._init_batch(loop)
+    three, one = init(*args), init(*[a[1:2] for a in args])
+    for a, b in zip(jax.tree.leaves(three), jax.tree.leaves(one)):
+        assert np.array_equal(np.asarray(a)[1], np.asarray(b)[0])
+    log3 = trial.run_native(loop, [1, 0, 2], ["hdmi", "usb", "ethernet"])
+    log1 = trial.run_native(loop, [0], ["usb"])
+    for a, b in zip(log3, log1):
+        assert np.array_equal(a[1], b[0], equal_nan=a.dtype.kind == "f")
+
+
+def test_cli_writes_provenance_and_the_three_rules(tmp_path, capsys):
+    """`neurojax trials`: meta.json and summary.json hold the provenance; a resume appends its own."""
+    import json
+    from neurojax import cli
+    out = tmp_path / "tr"
+    argv = ["trials", "--n", "2", "--chunk", "2", "--time-limit", "0.04", "--rig", "cpu", "--backend", "native",
+            "--no-energy", "--out", str(out), *(["--set", *_weights()] if _weights() else [])]
+    assert cli.main(argv) == 0
+    summary, meta = (json.loads((out / name).read_text()) for name in ("summary.json", "meta.json"))
+    assert summary["provenance"] == meta["provenance"]
+    assert set(meta["provenance"]["config_sha256"]) == {"configs/paper.toml", "configs/robot.toml", "configs/scene.toml"}
+    assert {"servo_success_rate_outline", "servo_success_rate_4mm", "offset_success_mm", "by_target"} <= set(summary)
+    assert summary["seed_set"] == "development" and summary["success_radius_mm"] == pytest.approx(4.0)
+    assert {"success_outline", "success_4mm"} <= set(sweep.read_records(out)[0])
+    assert cli.main(argv + ["--resume"]) == 0
+    assert len(json.loads((out / "meta.json").read_text())["resumed"]) == 1
+    assert "servo_success_rate_4mm" in capsys.readouterr().out

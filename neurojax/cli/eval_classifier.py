@@ -12,8 +12,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
                    help="override config values, e.g. --set data.bins=20 eval.batch=64")
     p.add_argument("--weights", type=Path, default=None, help="weights .npz (default the shipped one)")
-    p.add_argument("--seed", type=int, default=None, help="held-out seed (scene seeds 1e8 + seed * 1e6 + i)")
-    p.add_argument("--n-test", type=int, default=None, help="held-out samples, 4 per scene")
+    p.add_argument("--seed", type=int, default=None,
+                   help="held-out seed, scene seeds 1e8 + seed * 1e6 + i (default: the config's eval.seed)")
+    p.add_argument("--n-test", type=int, default=None,
+                   help="held-out samples, 4 per scene (default: the config's eval.n_test)")
     p.add_argument("--cache", type=Path, default=None, help="folder to memoise generated scenes in")
     p.add_argument("--overwrite", action="store_true", help="replace the outputs of an earlier run in --out")
 

@@ -11,9 +11,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, default=None, help="classifier TOML (default configs/classifier.toml)")
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
                    help="override config values, e.g. --set data.bins=20 train.lr=5e-4")
-    p.add_argument("--seed", type=int, default=None, help="training seed (scenes, init, batch order)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="training seed: scenes, init, batch order (default: the config's train.seed)")
     p.add_argument("--epochs", type=int, default=None, help="epochs (default from the config)")
-    p.add_argument("--n-train", type=int, default=None, help="training samples, 4 per scene")
+    p.add_argument("--n-train", type=int, default=None,
+                   help="training samples, 4 per scene (default: the config's train.n_train)")
     p.add_argument("--cache", type=Path, default=None, help="folder to memoise generated scenes in")
     p.add_argument("--out", type=Path, default=None,
                    help="weights .npz to write (default: classifier.npz in the working directory; the shipped "

@@ -47,8 +47,9 @@ def _arrays(path: Path) -> dict[str, np.ndarray]:
     try:
         with np.load(path, allow_pickle=False) as f:
             return {k: f[k] for k in f.files}
-    except ValueError:  # an object array: loading it would run pickled code
-        raise TraceError(f"{path} is not a Lava trace file (it holds Python objects, which are never loaded)") from None
+    except ValueError as err:  # numpy refuses an object array (loading it would run pickled code)
+        why = "it holds Python objects, which are never loaded" if "pickle" in str(err) else "a damaged array"
+        raise TraceError(f"{path} is not a Lava trace file ({why})") from None
     except (OSError, EOFError, zipfile.BadZipFile):
         raise TraceError(f"{path} is not a Lava trace file (a damaged .npz archive)") from None
 

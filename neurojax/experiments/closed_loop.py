@@ -226,20 +226,42 @@ def run_native(loop: Loop, seeds, targets, perturb: Callable | None = None) -> S
     return log
 
 
+class _Arrays(NamedTuple):
+    """The Loop's arrays that a compiled step reads: passed as arguments, not baked in as constants."""
+    board: socketboard.Board
+    cam: camera.Camera
+    dvs_params: dvs.DVSParams
+    net_params: object
+
+
+def _arrays(loop: Loop) -> _Arrays:
+    return _Arrays(loop.board, loop.cam, loop.dvs_params, loop.pipe.net.params)
+
+
+def _with_arrays(loop: Loop, a: _Arrays) -> Loop:
+    """`loop` reading the (traced) arrays `a`. Constants inside a compiled program are simplified
+    differently for different batch sizes (XLA folds the camera's pixel-ray arithmetic in one program
+    and not in another: 1-ulp differences that flip DVS events hundreds of steps later), so arrays
+    enter as arguments and a trial's record does not depend on the batch it ran in."""
+    net = dataclasses.replace(loop.pipe.net, params=a.net_params)
+    return dataclasses.replace(loop, board=a.board, cam=a.cam, dvs_params=a.dvs_params,
+                               pipe=dataclasses.replace(loop.pipe, net=net))
+
+
 @partial(jax.jit, static_argnums=0)
-def _init_batch_jit(loop, keys, trem_keys, cam_pos, cam_mat):
-    return jax.vmap(partial(_init_sensor, loop))(keys, trem_keys, cam_pos, cam_mat)
+def _init_batch_jit(loop, arrays, keys, trem_keys, cam_pos, cam_mat):
+    return jax.vmap(partial(_init_sensor, _with_arrays(loop, arrays)))(keys, trem_keys, cam_pos, cam_mat)
 
 
 def _init_batch(loop: Loop):
-    return partial(_init_batch_jit, loop)
+    return partial(_init_batch_jit, loop, _arrays(loop))
 
 
 @partial(jax.jit, static_argnums=0)
-def _think_batch_jit(loop, net_state, sensor, bin_keys, trem_keys, vib_keys, t, cam_pos, cam_mat, user, contact,
-                     done):
+def _think_batch_jit(loop, arrays, net_state, sensor, bin_keys, trem_keys, vib_keys, t, cam_pos, cam_mat, user,
+                     contact, done):
     keys = jax.vmap(lambda k: jax.random.fold_in(k, t))(bin_keys)
-    think = partial(_think, loop)
+    think = partial(_think, _with_arrays(loop, arrays))
     out = jax.vmap(think, in_axes=(0, 0, 0, 0, None, 0, 0, 0, 0, 0))(
         net_state, sensor, keys, trem_keys, t.astype(jnp.float32), cam_pos, cam_mat, user, contact, done)
     return out + (jax.vmap(lambda k: _vib(loop.arm, k, t))(vib_keys),)
@@ -257,7 +279,7 @@ def _vib_batch(loop, vib_keys, t):
 
 def _think_batch(loop: Loop):
     """The batch's DVS + pipeline step: one jitted, vmapped call (compiled once per Loop and batch size)."""
-    return partial(_think_batch_jit, loop)
+    return partial(_think_batch_jit, loop, _arrays(loop))
 
 
 # ------------------------------------------------------------------------------ MJX backend

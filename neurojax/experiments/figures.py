@@ -132,7 +132,8 @@ def _draw_rows(ax, spikes: Mapping[str, np.ndarray], rows: Sequence[str], T: int
 
 
 def _draw_events(fig: Figure, ax, marks, spans, levels, ax_top: float, H: float) -> None:
-    """A dashed line per event through the raster, its label on its level above it."""
+    """A dashed line per event through the raster, its label on its level above it (lines of higher
+    levels pass behind the labels below them)."""
     lab = fig.add_axes((_LEFT / _W, ax_top / H, (_W - _LEFT - _RIGHT) / _W,
                         (_LEVEL * (max(levels, default=0) + 1) + 0.1) / H), sharex=ax)
     lab.set_axis_off()
@@ -143,9 +144,10 @@ def _draw_events(fig: Figure, ax, marks, spans, levels, ax_top: float, H: float)
         colour = event_colour(label)
         ax.axvline(step, color=colour, lw=0.6, ls="--", alpha=0.7)
         y = (level + 0.5) / n
-        lab.plot([step, step], [0, y], color=colour, lw=0.6, alpha=0.7, transform=to_px)
+        lab.plot([step, step], [0, y], color=colour, lw=0.6, alpha=0.7, transform=to_px, zorder=1)
         lab.text(step, y, label, fontsize=LABEL_SIZE, color=colour, ha=align, va="center", transform=to_px,
-                 gid="event-label", clip_on=False)
+                 gid="event-label", clip_on=False, zorder=3,
+                 bbox={"facecolor": "white", "edgecolor": "none", "pad": 1.0})  # hides lines passing behind
 
 
 def _caption(fields: Sequence[str], sockets) -> str:
@@ -177,7 +179,7 @@ def _draw_snapshots(fig: Figure, frames: np.ndarray, field: str, snaps, sockets,
                 a.add_patch(Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0, y1 - y0, fill=False, ec="cyan", lw=0.6))
                 if c == 0:
                     a.text(x0 - 0.5, y0 - 1.5, name, color="cyan", fontsize=5, va="bottom")
-    cax = fig.add_axes(((_W - _RIGHT + 0.25) / _W, y / H, 0.12 / _W, side / H))
+    cax = fig.add_axes(((_W - _RIGHT + 0.25) / _W, y / H, 0.12 / _W, side / H), label=f"colour bar of {field}")
     bar = fig.colorbar(image, cax=cax)
     bar.set_label(unit, fontsize=6)
     bar.ax.tick_params(labelsize=6)

@@ -103,6 +103,22 @@ def resolve_config(path: str | Path | None, default_name: str) -> Path:
     return Path(path) if path else nconfig.config_dir() / default_name
 
 
+def config_chain(path: str | Path) -> list[Path]:
+    """`path` and every file it `extends` (resolved as `engine.config.read_table` does: beside the file,
+    else a shipped config), so a change in a base config shows in the provenance too."""
+    import tomllib
+
+    from neurojax.engine import config as nconfig
+    chain, path = [], Path(path)
+    while path.is_file() and path.resolve() not in {p.resolve() for p in chain}:
+        chain.append(path)
+        base = tomllib.loads(path.read_text()).get("extends")
+        if not isinstance(base, str):
+            break
+        path = path.parent / base if (path.parent / base).is_file() else nconfig.config_dir() / base
+    return chain or [path]
+
+
 def weights_path(weights: str | Path | None) -> Path:
     """The classifier weights a pipeline loads: `weights`, or the shipped classifier.npz when empty."""
     from neurojax.paper.classifier.deploy import DEFAULT_PATH
@@ -117,12 +133,12 @@ def collect(configs: Mapping[str, str | Path | None], weights: str | Path | None
       one), e.g. {"paper.toml": args.config, "scene.toml": None}; weights: the pipeline config's
       `classifier.weights` ("" or None: the shipped weights); overrides: every `--set`;
       argv: the command (default sys.argv); root: the source checkout (default: neurojax's).
-    Returns: {git_commit, dirty, neurojax_version, config_sha256 {label: sha}, classifier_weights_sha256,
-      overrides, versions, device, command}.
+    Returns: {git_commit, dirty, neurojax_version, config_sha256 {label: sha} (each file and the files it
+      extends), classifier_weights_sha256, overrides, versions, device, command}.
     """
     import neurojax
     commit, dirty = git_state(root)
-    files = [resolve_config(p, name) for name, p in configs.items()]
+    files = [f for name, p in configs.items() for f in config_chain(resolve_config(p, name))]
     return {"git_commit": commit, "dirty": dirty, "neurojax_version": neurojax.__version__,
             "config_sha256": {config_label(p): sha256_file(p) for p in files},
             "classifier_weights_sha256": sha256_file(weights_path(weights)),

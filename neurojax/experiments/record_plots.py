@@ -55,7 +55,7 @@ def contact_scatter(records: Sequence[Mapping], board_outlines: Sequence[Any], p
                     xy: str | tuple[str, str] = ("contact_x_mm", "contact_y_mm"), success: str = "success",
                     labels: Sequence[str] | None = None, zones: Sequence[Any] = (), zone_label: str = "success zone",
                     outline_label: str | None = None, circles: Sequence[Any] = (),
-                    circle_label: str = "success radius") -> Path:
+                    circle_label: str = "success radius", target: str = "target") -> Path:
     """Contact points (mm, board/world frame) over the socket outlines, green = success, red = failure.
 
     Args: board_outlines: polygons, each an array [k, 2] of corners in mm in the frame of the
@@ -66,6 +66,8 @@ def contact_scatter(records: Sequence[Mapping], board_outlines: Sequence[Any], p
       footprint overlapping the perimeter reaches beyond the outline), labelled `zone_label`.
       outline_label: optional legend entry of the outlines (e.g. when they are a success rule too).
       circles: optional (x, y, radius) rows in mm drawn dotted, labelled `circle_label`.
+      target: the field naming the socket a trial aimed for; with `labels`, a dotted line joins each
+      failed contact to the centre of that socket's outline.
     Trials without a contact point (None/NaN) are counted in the title, not drawn.
     """
     fig, (ax,) = _figure(width=6.0, height=5.0)
@@ -87,6 +89,7 @@ def contact_scatter(records: Sequence[Mapping], board_outlines: Sequence[Any], p
     has = ~np.isnan(pts).any(1)
     for sel, colour, name in ((has & ok, _OK, "success"), (has & ~ok, _FAIL, "failure")):
         ax.scatter(pts[sel, 0], pts[sel, 1], s=14, c=colour, alpha=0.7, label=f"{name} ({sel.sum()})")
+    _aimed_lines(ax, records, pts, has & ~ok, board_outlines, labels, target)
     ax.autoscale_view()
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (mm)")
@@ -94,6 +97,17 @@ def contact_scatter(records: Sequence[Mapping], board_outlines: Sequence[Any], p
     ax.set_title(f"contact points: {has.sum()} of {len(records)} trials made contact")
     ax.legend(loc="best", fontsize=8)
     return _save(fig, path)
+
+
+def _aimed_lines(ax, records, pts, failed, outlines, labels, target: str) -> None:
+    """A dotted line from each failed contact to the centre of the socket its trial aimed for."""
+    if labels is None:
+        return
+    centres = {name: np.asarray(p, np.float64).reshape(-1, 2).mean(0) for name, p in zip(labels, outlines)}
+    aimed = [(pts[i], centres[r.get(target)]) for i, r in enumerate(records) if failed[i] and r.get(target) in centres]
+    for j, (p, c) in enumerate(aimed):
+        ax.plot([p[0], c[0]], [p[1], c[1]], color=_FAIL, lw=0.7, ls=":", alpha=0.6,
+                label="failure to the socket aimed for" if j == 0 else None)
 
 
 def success_by_target(records: Sequence[Mapping], path: str | Path, target: str = "target",

@@ -87,11 +87,15 @@ def _flat(tl: dict) -> dict:
 
 
 def _dist(values) -> str:
+    """Median [quartiles] (n) of the values given; the quartiles from stats.MIN_N values on."""
+    from neurojax.experiments.stats import MIN_N
+
     v = np.array([x for x in values if x is not None], float)
     if not v.size:
         return "-"
     q = np.percentile(v, [25, 50, 75])
-    return f"{q[1]:.0f} [{q[0]:.0f}-{q[2]:.0f}] (n={v.size})"
+    spread = f" [{q[0]:.0f}-{q[2]:.0f}]" if v.size >= MIN_N else ""
+    return f"{q[1]:.0f}{spread} (n={v.size})"
 
 
 def table(rows: list[dict], targets) -> str:

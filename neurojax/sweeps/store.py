@@ -425,8 +425,9 @@ def run_sweep(run_chunk: Callable[[list[dict]], Sequence[Mapping]], items: Seque
     Returns: every record in records.csv, decoded (`read_records`), in file order.
     Raises: SweepError for existing records without resume, a resume with nothing to resume,
       changed arguments or malformed records; ProvenanceError for a changed provenance; whatever
-      `run_chunk` raises, after the chunks before it are on disk (on KeyboardInterrupt, after a line
-      saying how many items are recorded).
+      `run_chunk` raises, after the chunks before it are on disk; a KeyboardInterrupt is re-raised
+      with the message "interrupted: N of M recorded in DIR; rerun with --resume" (the command
+      prints it and exits 130).
     """
     if chunk_size < 1:
         raise SweepError(f"chunk_size must be >= 1, got {chunk_size}")
@@ -439,7 +440,6 @@ def run_sweep(run_chunk: Callable[[list[dict]], Sequence[Mapping]], items: Seque
     stream = stream or sys.stderr
     tty = bool(getattr(stream, "isatty", lambda: False)())
     done, ran, t0 = len(items) - len(todo), 0, time.monotonic()
-    interrupted = False
     try:
         if progress:
             _show(stream, progress_line(done, len(items), ran, 0.0, unit), tty)
@@ -449,15 +449,12 @@ def run_sweep(run_chunk: Callable[[list[dict]], Sequence[Mapping]], items: Seque
             done, ran = done + len(chunk), ran + len(chunk)
             if progress:
                 _show(stream, progress_line(done, len(items), ran, time.monotonic() - t0, unit), tty)
-    except KeyboardInterrupt:
-        interrupted = True
-        raise
+    except KeyboardInterrupt as err:
+        raise KeyboardInterrupt(interrupted_line(read_records_count(out / RECORDS), len(items), out)) from err
     finally:
         if progress and tty:
             stream.write("\n")
-        if interrupted:
-            stream.write(interrupted_line(read_records_count(out / RECORDS), len(items), out) + "\n")
-        stream.flush()
+            stream.flush()
     return read_records(out / RECORDS)
 
 

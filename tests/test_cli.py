@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from neurojax import cli
-from neurojax.cli.progress import Progress
+from neurojax.experiments.progress import Progress
 from neurojax.experiments import home_pose as home
 from neurojax.experiments import stats
 

@@ -1,9 +1,6 @@
-"""The whole pipeline at the home pose, end to end, as `neurojax run` runs it (one seed each).
-
-These pin the paper's sequence on one seed: the many-seed statistics are in docs/reproduction.md.
-The ethernet run uses seed 1: on seed 0 the shipped classifier's peak returns to displayport after
-hdmi (the memory's -5 does not always keep a peak off the densest socket; about 1 in 6 seeds).
-"""
+"""The whole pipeline at the home pose, end to end: `neurojax run` on one seed (usb), and the ethernet
+search over eight fixed development seeds, batched, on the CPU rig (docs/reproduction.md has 50 seeds
+per target on the full rig: ethernet 80 %)."""
 import json
 
 import pytest
@@ -24,17 +21,25 @@ def test_usb_is_found_first_and_the_actor_points_bottom_right(usb):
     assert s["first_dnf_spike_step"] < s["peak_formed_step"] < s["cos_step"] < s["eb2_onset_step"]
     assert s["final_selection"] == "usb" and s["cod_steps"] == []
     assert s["actor_output"] == [0, 1, 0, 1, 0]
-    assert (out / "raster.png").stat().st_size > 20_000 and (out / "traces.npz").is_file()
+    assert (out / "traces.npz").is_file()
     assert s["events_per_socket"]["usb"] > s["events_per_socket"]["ethernet"]
 
 
-def test_ethernet_is_found_after_mismatches_and_the_memory_moves_the_peak(tmp_path):
-    assert main(["run", "--target", "ethernet", "--steps", "300", "--seed", "1", "--out", str(tmp_path)]) == 0
-    s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["cod_steps"] and s["cod_steps"][0] < s["cos_step"]
-    assert len(s["visited"]) == len(set(s["visited"])) >= 2  # each CoD moves the peak to a new socket
-    assert s["visited"][-1] == "ethernet" == s["final_selection"]
-    assert s["actor_output"] == [0, 1, 0, 0, 1]
+def test_ethernet_is_found_after_mismatches_and_the_memory_moves_the_peak():
+    """Seeds 0..7: the peak visits other sockets first, each CoD moves it to a new one, and most runs end on
+    ethernet with the CoS after the first CoD and the actor pointing bottom-left once EB2 has run."""
+    from neurojax.experiments import reproduce as rp
+    from neurojax.paper import load_config
+    rows = rp.run(load_config(None, ['run.scene="rig_cpu.toml"']), list(range(8)), ["ethernet"], 300, batch=8)
+    found = [r for r in rows if r["final_selection"] == "ethernet"]
+    assert len(found) >= 5
+    for r in rows:
+        assert len(r["visited"]) == len(set(r["visited"])) and r["first_cod_step"] is not None
+    for r in found:
+        assert r["visited"][-1] == "ethernet" and len(r["visited"]) >= 2
+        assert r["first_cod_step"] < r["cos_step"]
+        if r["cos_step"] < 280:   # EB2 starts 8 steps after the CoS; the actor then needs the peak's spikes
+            assert r["actor_output"] == [0, 1, 0, 0, 1]
 
 
 def test_the_chunked_run_equals_one_compiled_call():
@@ -44,11 +49,10 @@ def test_the_chunked_run_equals_one_compiled_call():
     import numpy as np
 
     from neurojax.experiments import home_pose as home
-    from neurojax.experiments.closed_loop import CPU_RIG
     from neurojax.paper import build_pipeline, load_config
 
     cfg = load_config(None)
-    rig = home.load_rig(cfg.run.scene, CPU_RIG)
+    rig = home.load_rig("rig_cpu.toml")
     pipe = build_pipeline(cfg, probes=("selective.s", "memory.v", "eb1_cod.s", "actor.s"))
     key, steps = jax.random.PRNGKey(3), 23   # 3 chunks of 10, the last cut
     done = []

@@ -1,4 +1,4 @@
-"""`neurojax report` (neurojax/experiments/report.py): committed summaries equal their records, tables, McNemar."""
+"""`neurojax report` (neurojax/sweeps/report.py): committed summaries equal their records, tables, McNemar."""
 from __future__ import annotations
 
 import json
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from neurojax.experiments import report
+from neurojax.sweeps import report
 from neurojax.sweeps import store as sweep
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"

@@ -16,6 +16,7 @@ import pytest
 from neurojax.sweeps import scan, store as sweep
 from neurojax.paper import build_pipeline
 from neurojax.experiments import home_pose as home
+from neurojax.paper import timeline as timeline_rules
 from neurojax.paper.timeline import timeline
 from neurojax.experiments import closed_loop as rtrial
 
@@ -84,7 +85,7 @@ def test_structure_groups_split_on_static_structure_only():
 
 @pytest.fixture(scope="module")
 def batched():
-    rig = home.load_rig("scene.toml", list(rtrial.CPU_RIG))
+    rig = home.load_rig("rig_cpu.toml")
     trials = scan.make_home_trials(rig, [3], ["usb", "hdmi"], STEPS)
     keys, pts = scan.make_points(["inhibitor.to_selective=-10,-30,-20"])
     hs = scan.HomeScan(keys, pts, trials, chunk=2, energy_steps=8)
@@ -111,6 +112,12 @@ def test_batched_point_equals_the_point_run_alone(batched):
         assert m[k] == tl[k], k
     onset = tl["eb2_onset_step"] or STEPS + 1
     assert m["n_classifications"] == sum(c["step"] < onset for c in tl["classifications"])
+    seen = timeline_rules.seen_sockets(timeline_rules.peak_sockets(m_counts := timeline_rules.socket_counts(
+        spikes["selective"], hs.trials.labels, len(alone.classes)), cfg.run.peak_min), tl["visited"], tl["visit_steps"],
+        alone.classes)
+    assert m["n_correct"] == timeline_rules.score_classifications(tl["classifications"], seen, alone.classes,
+                                                                  tl["eb2_onset_step"])[1]
+    assert m_counts.shape == (STEPS, len(alone.classes))
     assert m["spikes_per_step"] == pytest.approx(sum(v.sum() for v in spikes.values()) / STEPS)
 
 
@@ -121,8 +128,10 @@ def test_chunk_rows_padding_and_one_compile(batched, tmp_path):
                             key_fields=("point",), progress=False)
     assert [r["point"] for r in table] == [0, 1, 2]
     assert hs.timing.compiles == max(compiles, 1), "a padded last chunk reuses the compiled program"
+    targets = [g for _ in hs.trials.seeds for g in hs.trials.targets]
     for r in table:
-        assert 0 <= r["final_selection_rate"] <= 1 and r["trials"] == 2
+        hits = sum(f == t for f, t in zip(r["final_selections"], targets))
+        assert r["trials"] == 2 and r["final_selection_rate"] == hits / 2
         assert r["spikes_per_step"] > 0 and r["energy_mj"] > 0
         assert len(r["final_selections"]) == 2
 
@@ -148,7 +157,7 @@ def test_cli_home_scan_writes_table_plots_and_resumes(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_robot_scan_tiny(tmp_path):
-    """Robot mode plumbing: 2 points x 1 trial of 5 control steps on the CPU rig (no behaviour asserted)."""
+    """Robot mode plumbing: 2 points x 1 trial of 5 control steps on the CPU rig, too short to touch the board."""
     from neurojax.experiments.trials import Overrides, TrialsConfig, build_loop
     keys, pts = scan.make_points(["inhibitor.to_selective=-20,-30"])
     run_chunk = scan.robot_chunk_runner(
@@ -157,5 +166,5 @@ def test_robot_scan_tiny(tmp_path):
     table = sweep.run_sweep(run_chunk, pts, tmp_path, chunk_size=2, resume=False, key_fields=("point",),
                             progress=False)
     assert len(table) == 2
-    assert all(r["trials"] == 1 and 0 <= r["servo_success_rate"] <= 1 for r in table)
+    assert all(r["trials"] == 1 and r["servo_success_rate"] == 0 for r in table)   # 5 steps cannot reach the board
     assert all(set(scan.ROBOT_METRICS) <= set(r) and set(r["by_target"]) == {"usb"} for r in table)

@@ -33,7 +33,7 @@ SCRIPT = textwrap.dedent("""
         np.testing.assert_array_equal(np.asarray(sharded[key])[:n], np.asarray(plain[key]))
 
     # a batched home scan: its points are spread over the devices inside run_points
-    rig = home.load_rig("scene.toml", list(rtrial.CPU_RIG))
+    rig = home.load_rig("rig_cpu.toml")
     trials = scan.make_home_trials(rig, [3], ["usb"], 24)
     keys, pts = scan.make_points(["inhibitor.to_selective=-10,-30,-20"])
     hs = scan.HomeScan(keys, pts, trials, chunk=3, energy_steps=0)

@@ -185,7 +185,12 @@ def test_summarize_toy_table():
 
 
 def _png(path) -> bool:
-    return path.is_file() and path.stat().st_size > 1000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    """The file decodes as an image of a real figure: not tiny, not blank, more than a couple of colours drawn."""
+    from matplotlib import image
+    px = image.imread(path)[..., :3]
+    drawn = (px < 0.95).any(axis=-1).mean()
+    colours = len(np.unique((px.reshape(-1, 3) * 255).astype(np.uint8), axis=0))
+    return px.shape[0] >= 150 and px.shape[1] >= 200 and drawn > 0.02 and colours >= 8
 
 
 def test_plots_write_png(tmp_path):

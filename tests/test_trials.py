@@ -1,14 +1,8 @@
-"""Closed-loop trials (neurojax/experiments/closed_loop.py, neurojax trials): plumbing, contact, resume, NaN trials.
-
-Behaviour (search -> servo -> contact on the target) is not asserted: the current pipeline rarely
-reaches contact within a test-sized time limit (docs/trials.md, measured sweep). What the behaviour
-test needs: a trained classifier (neurojax/data/classifier.npz) and a pipeline tuning under which a
-trial servoes to contact in a few simulated seconds.
-"""
+"""Closed-loop trials (neurojax/experiments/closed_loop.py, neurojax trials): plumbing, contact, resume, NaN
+trials, batch invariance, the success rules. The search -> servo -> contact behaviour is tests/test_closed_loop.py."""
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,21 +11,9 @@ from neurojax.sweeps import store as sweep
 from neurojax.experiments import trials as cmd
 from neurojax.experiments import closed_loop as trial
 
-WEIGHTS = Path(__file__).resolve().parents[1] / "neurojax" / "data" / "classifier.npz"
-STAND_IN = Path("/tmp/cls_random.npz")
-
-
-def _weights() -> list[str]:
-    if WEIGHTS.is_file():
-        return []
-    if STAND_IN.is_file():
-        return [f"classifier.weights='{STAND_IN}'"]
-    pytest.skip("no classifier weights (neurojax/data/classifier.npz) and no stand-in")
-
-
 def _args(time_limit: float, sets: list[str]) -> cmd.TrialsConfig:
     return cmd.TrialsConfig(backend="native", rig="cpu", time_limit_s=time_limit,
-                            overrides=cmd.Overrides.route(_weights() + sets))
+                            overrides=cmd.Overrides.route(sets))
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +24,7 @@ def loop():
 def test_actor_spikes_drive_the_arm_to_contact():
     """Plumbing: with every actor neuron forced on (EB2 intention always on, vth 1) the +-x, +-y
     commands cancel and -z remains, so inside the loop the arm descends until the FT contact ends it."""
-    sets = ["nsm.precondition_to_eb2=0", "nsm.eb2_intention.u0=0", "actor.from_eb2=100", "actor.neuron.vth=1", "robot.controller.speed_z=0.05"]
+    sets = ["nsm.precondition_to_eb2=0", "nsm.eb2_intention.u0=0", "actor.from_eb2=100", "actor.neuron.vth=1", "controller.speed_z=0.05"]
     lp, _ = cmd.build_loop(_args(3.0, sets))
     log = trial.run_native(lp, [0, 1], ["usb", "hdmi"])
     for i, target in enumerate(["usb", "hdmi"]):
@@ -106,7 +88,7 @@ def test_items_and_overrides():
     assert [it["seed"] for it in items] == [0, 1, 2, 3, 4]
     with pytest.raises(ValueError):
         cmd.make_items(2, "vga", 0, ("usb",))
-    assert cmd.Overrides.route(["camera.width=160", "robot.controller.speed_z=0.1", "actor.z_radius=3"]) == (
+    assert cmd.Overrides.route(["camera.width=160", "controller.speed_z=0.1", "actor.z_radius=3"]) == (
         cmd.Overrides(("actor.z_radius=3",), ("controller.speed_z=0.1",), ("camera.width=160",)))
 
 
@@ -196,7 +178,7 @@ def test_cli_writes_provenance_and_the_three_rules(tmp_path, capsys):
     from neurojax import cli
     out = tmp_path / "tr"
     argv = ["trials", "--n", "2", "--chunk", "2", "--time-limit", "0.04", "--rig", "cpu", "--backend", "native",
-            "--no-energy", "--out", str(out), *(["--set", *_weights()] if _weights() else [])]
+            "--no-energy", "--out", str(out)]
     assert cli.main(argv) == 0
     summary, meta = (json.loads((out / name).read_text()) for name in ("summary.json", "meta.json"))
     assert summary["provenance"] == meta["provenance"]

@@ -61,7 +61,7 @@ def main(args: argparse.Namespace) -> int:
     from robot import camera, dvs, event_camera, socketboard
 
     from neurojax.cli.paths import check_dir
-    from neurojax.cli.progress import Progress
+    from neurojax.experiments.progress import Progress
 
     if args.bins < 1:
         raise ValueError(f"--bins must be at least 1, got {args.bins}")

@@ -61,7 +61,7 @@ def main(args) -> int:
     import numpy as np
 
     from neurojax.cli.paths import check_dir
-    from neurojax.cli.progress import Progress
+    from neurojax.experiments.progress import Progress
     from neurojax.experiments.classifier import config as cconfig
     from neurojax.paper.classifier import deploy
     from neurojax.experiments.classifier import train

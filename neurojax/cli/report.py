@@ -11,7 +11,7 @@ def add_arguments(p) -> None:
 
 
 def main(args) -> int:
-    from neurojax.experiments import report
+    from neurojax.sweeps import report
 
     runs = [report.load_run(folder) for folder in args.runs]   # every folder is read before anything prints
     parts = [report.report_text(run, args.markdown) for run in runs]

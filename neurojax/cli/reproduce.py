@@ -23,7 +23,7 @@ def add_arguments(p) -> None:
 
 def main(args) -> int:
     from neurojax.cli.paths import check_dir
-    from neurojax.cli.progress import Progress
+    from neurojax.experiments.progress import Progress
     from neurojax.paper import load_config
     from neurojax.paper.config import CLASSES
     from neurojax.experiments import reproduce as rp

@@ -23,7 +23,7 @@ def add_arguments(p) -> None:
 
 def main(args) -> int:
     from neurojax.cli.paths import check_dir
-    from neurojax.cli.progress import Progress
+    from neurojax.experiments.progress import Progress
     from neurojax.experiments import home_pose as home
     from neurojax.experiments import provenance
     from neurojax.paper import load_config

@@ -27,7 +27,7 @@ def add_arguments(p) -> None:
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
                    help="fixed overrides for every point (robot mode: robot./camera./dvs./... as in trials)")
     p.add_argument("--rig", choices=["auto", "cpu", "full"], default="auto",
-                   help="camera/DVS rig: full = configs/scene.toml, cpu = neurojax.experiments.closed_loop.CPU_RIG; auto: full "
+                   help="camera/DVS rig: full = configs/scene.toml, cpu = configs/rig_cpu.toml; auto: full "
                         "for home, as `neurojax trials` for robot")
     p.add_argument("--numerics", choices=["fixed", "float"], default=None,
                    help="Loihi fixed point or Lava's floating-point model (default: the config's run.numerics)")
@@ -65,6 +65,7 @@ def provenance(args) -> dict:
 
 def main(args) -> int:
     from neurojax.experiments.seeds import check_development_seeds
+    from neurojax.experiments.trials import Overrides
     from neurojax.sweeps import scan, store as sweep
 
     if args.trials < 1:
@@ -82,13 +83,14 @@ def main(args) -> int:
     if args.mode == "home":
         import time
 
-        from neurojax.experiments.home_pose import load_rig
-        from neurojax.experiments.closed_loop import CPU_RIG
-        rig_set = [s for s in args.set if s.startswith(scan.RIG_SECTIONS)]
-        pipe_set = [s for s in args.set if not s.startswith(scan.RIG_SECTIONS)]
+        from neurojax.experiments.home_pose import RIGS, load_rig
+        routed = Overrides.route(args.set)
+        if routed.robot:
+            raise ValueError(f"--set {routed.robot[0]}: robot keys need --mode robot")
+        rig_set, pipe_set = list(routed.rig), list(routed.pipeline)
         if args.numerics:
             pipe_set.append(f"run.numerics={json.dumps(args.numerics)}")
-        rig = load_rig("scene.toml", (list(CPU_RIG) if args.rig == "cpu" else []) + rig_set)
+        rig = load_rig(RIGS[args.rig], rig_set)
         meta.update(steps=args.steps, energy_steps=args.energy_steps)
         t0 = time.monotonic()
         runner = scan.HomeScan(keys, points, config=args.config,
@@ -106,7 +108,7 @@ def main(args) -> int:
     else:
         import dataclasses
 
-        from neurojax.experiments.trials import Overrides, TrialsConfig, build_loop as build_trials_loop
+        from neurojax.experiments.trials import TrialsConfig, build_loop as build_trials_loop
         from neurojax.paper import load_config
         base = TrialsConfig(backend=args.backend, rig=args.rig, numerics=args.numerics, time_limit_s=args.time_limit,
                             pipeline_config=args.config, overrides=Overrides.route(args.set))
@@ -128,7 +130,8 @@ def main(args) -> int:
                             key_fields=("point",), meta=meta, unit="points", provenance=prov,
                             allow_provenance_change=args.allow_provenance_change)
     table = sorted(table, key=lambda r: r["point"])
-    plots = scan.plot_scan(table, keys, metrics, args.out, random=bool(args.random))
+    plots = scan.plot_scan(table, keys, metrics, args.out, random=bool(args.random),
+                           config=str(args.config or "paper.toml"))
     summary = {"meta": meta, "timing": timing.as_dict(), "n_points": len(table), "provenance": prov}
     (args.out / "scan.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(scan.format_table(table, keys, metrics))

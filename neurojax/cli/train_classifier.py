@@ -25,7 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args) -> int:
     from neurojax.cli.paths import check_dir, check_file
-    from neurojax.cli.progress import Progress
+    from neurojax.experiments.progress import Progress
     from neurojax.experiments.classifier import config as cconfig
     from neurojax.paper.classifier import deploy
     from neurojax.experiments.classifier import train

@@ -21,8 +21,8 @@ def add_arguments(p) -> None:
                    help="camera/DVS rig: full = configs/scene.toml (640x480, 10 sub-samples), cpu = 160x120, "
                         "5 sub-samples (docs/trials.md); auto: cpu on the native backend, full on mjx")
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
-                   help="overrides: camera./dvs./tremor./scene. keys go to the rig, robot.KEY to the robot "
-                        "config, anything else to the pipeline config")
+                   help="overrides, each to the config that has its section: scene/camera/tremor/dvs -> the rig, "
+                        "backend/arm/tool/home/physics/controller -> configs/robot.toml, else the pipeline")
     p.add_argument("--out", type=Path, default=Path("runs/trials"), help="output folder")
     p.add_argument("--resume", action="store_true", help="continue the sweep recorded in --out")
     p.add_argument("--allow-provenance-change", action="store_true",

@@ -28,7 +28,7 @@ def add_arguments(p) -> None:
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
                    help="fixed pipeline overrides for every point")
     p.add_argument("--rig", choices=["full", "cpu"], default="full",
-                   help="camera/DVS rig: full = configs/scene.toml (as neurojax run), cpu = neurojax.experiments.closed_loop.CPU_RIG")
+                   help="camera/DVS rig: full = configs/scene.toml (as neurojax run), cpu = configs/rig_cpu.toml")
     p.add_argument("--out", type=Path, default=Path("runs/tune"), help="output folder")
     p.add_argument("--write-config", type=Path, default=None, metavar="TOML",
                    help="also write the tuned config here (e.g. configs/tuned.toml)")
@@ -58,8 +58,7 @@ def main(args) -> int:
     from neurojax.experiments import stats
     from neurojax.sweeps import tune as nt
     from neurojax.cli.scan import _targets
-    from neurojax.experiments.home_pose import load_rig
-    from neurojax.experiments.closed_loop import CPU_RIG
+    from neurojax.experiments.home_pose import RIGS, load_rig
 
     if args.trials < 1 or args.heldout_trials < 0:
         raise ValueError("--trials must be >= 1 and --heldout-trials >= 0")
@@ -104,7 +103,7 @@ def main(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "meta.json").write_text(json.dumps(recorded, indent=2) + "\n")
 
-    rig = load_rig("scene.toml", list(CPU_RIG) if args.rig == "cpu" else [])
+    rig = load_rig(RIGS[args.rig])
     t0 = time.monotonic()
     trials = scan.make_home_trials(rig, train, targets, args.steps, cache=out / "events_train.npz")
     events_s = time.monotonic() - t0

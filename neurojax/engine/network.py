@@ -14,6 +14,7 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
 from neurojax.engine.connections import Connection
@@ -161,3 +162,21 @@ def run(net: Network, params: NetParams, state: NetState, inputs: dict[str, Arra
     def body(s, x):
         return net.step(params, s, x)
     return jax.lax.scan(body, state, inputs, length=steps)
+
+
+def pack_spikes(spikes: dict[str, Array], pops: tuple[str, ...]) -> Array:
+    """uint8[nbytes]: the spikes of `pops`, flattened in that order, as bits (8x smaller to record)."""
+    return jnp.packbits(jnp.concatenate([spikes[k].reshape(-1) for k in pops]))
+
+
+def unpack_spikes(spec: NetworkSpec, pops: tuple[str, ...], packed: np.ndarray) -> dict[str, np.ndarray]:
+    """uint8[..., nbytes] of `pack_spikes` -> population -> bool[..., *shape] (host numpy)."""
+    shapes = [tuple(spec.populations[p].shape) for p in pops]
+    sizes = [math.prod(s) for s in shapes]
+    lead = packed.shape[:-1]
+    bits = np.unpackbits(packed, axis=-1, count=sum(sizes)).view(bool)  # 0/1 bytes: a free view
+    out, lo = {}, 0
+    for p, n, shp in zip(pops, sizes, shapes):
+        out[p] = bits[..., lo:lo + n].reshape(lead + shp)
+        lo += n
+    return out

@@ -32,18 +32,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from neurojax.engine import sharding
+from neurojax.engine.network import pack_spikes, unpack_spikes
 from robot import dvs
 from neurojax.paper import reference
 from neurojax.paper.wiring import Pipeline
 from robot import arm as rarm
 from robot import camera, event_camera, socketboard
 
-# The CPU rig (docs/trials.md): a quarter-resolution sensor with the same 100 x 75 mm view
-# (focal length scaled with the width) and 5 DVS sub-samples per 20 ms bin; ~30x cheaper to render.
-# dvs.spike_saturation 60 -> 30 keeps the input spikes per bin at home equal to the full rig's
-# (measured: 116 vs 103 per bin; 59 without it, since a 2 x 1.5-pixel cell averages fewer events).
-CPU_RIG = ("camera.width=160", "camera.height=120", "camera.focal_px=160.0", "dvs.n_sub=5",
-           "dvs.spike_saturation=30.0")
 PAPER = reference.trials()  # the paper's simulated closed-loop figures (configs/paper_results.toml)
 
 
@@ -158,9 +153,8 @@ def _think(loop: Loop, net_state, dvs_state, key, k_tremor, t, cam_pos, cam_mat,
     n2, _ = net.step(net.params, net_state, inputs)
     keep = lambda old, new: jax.tree.map(lambda a, b: jnp.where(done, a, b), old, new)  # noqa: E731
     n2, d2 = keep(net_state, n2), keep(dvs_state, d2)
-    flat = jnp.concatenate([n2.spikes[k].reshape(-1) for k in loop.pops]) & ~done
     actor = n2.spikes["actor"].reshape(-1).astype(jnp.int32) * ~done
-    return n2, d2, actor, jnp.packbits(flat)
+    return n2, d2, actor, pack_spikes({k: n2.spikes[k] & ~done for k in loop.pops}, loop.pops)
 
 
 def _keys(seed: int):
@@ -387,27 +381,7 @@ def run_batch(loop: Loop, seeds, targets, **kw) -> StepLog:
 # ------------------------------------------------------------------------------ records
 def unpack(loop: Loop, packed: np.ndarray) -> dict[str, np.ndarray]:
     """uint8[T, nbytes] -> population -> bool[T, *shape]."""
-    T = packed.shape[0]
-    bits = np.unpackbits(packed, axis=1, count=sum(loop.sizes)).view(bool)  # 0/1 bytes: a free view
-    out, lo = {}, 0
-    for k, n in zip(loop.pops, loop.sizes):
-        out[k] = bits[:, lo:lo + n].reshape((T,) + tuple(loop.pipe.net.spec.populations[k].shape))
-        lo += n
-    return out
-
-
-def _peak_socket(loop: Loop, counts: np.ndarray) -> np.ndarray:
-    """int[T]: socket (home quadrant) holding most selective-DNF spikes per step, -1 below peak_min."""
-    return np.where(counts.sum(1) >= loop.pipe.cfg.run.peak_min, counts.argmax(1), -1)
-
-
-def _seen_socket(loop: Loop, counts: np.ndarray, tl: dict) -> np.ndarray:
-    """int[T]: socket under the selective peak per step; where there is none, that of the last settled peak."""
-    peak = _peak_socket(loop, counts)
-    last = np.full(counts.shape[0], -1)
-    for step, name in zip(tl["visit_steps"], tl["visited"]):
-        last[step - 1:] = loop.pipe.classes.index(name)
-    return np.where(peak >= 0, peak, last)
+    return unpack_spikes(loop.pipe.net.spec, loop.pops, packed)
 
 
 class EnergyModel(NamedTuple):
@@ -461,7 +435,8 @@ def strict_successes(contact: bool, xy_mm, offset_mm: float, outline_mm, radius_
 
 def record(loop: Loop, log: StepLog, i: int, target: str, energy: EnergyModel | None = None) -> dict:
     """One trial's record (docs/trials.md, "Record fields") from row i of a StepLog."""
-    from neurojax.paper.timeline import socket_counts, timeline
+    from neurojax.paper.timeline import (peak_sockets, score_classifications, seen_sockets, socket_counts,
+                                         timeline)
     classes, arm = loop.pipe.classes, loop.arm
     n = int(log.active[i].sum())
     spikes = unpack(loop, log.packed[i, :n])
@@ -473,17 +448,10 @@ def record(loop: Loop, log: StepLog, i: int, target: str, energy: EnergyModel | 
     tip = log.tip[i, c] if c is not None else np.full(3, np.nan)
     sock = int(log.socket[i, c]) if c is not None else -1
     centre = np.asarray(arm.socket_rects)[ti, :2]
-    # classification accuracy: each classification during search (before EB2 onset) against the
-    # socket under the selective peak at that step, or, once the peak has gone (the classifier
-    # answers a few steps after the gate closed), the socket the last settled peak was on
     cls_list, correct = [], 0
     if tl:
-        seen = _seen_socket(loop, counts, tl)
-        onset = tl["eb2_onset_step"] or n + 1
-        for e in tl["classifications"]:
-            if e["step"] < onset:
-                cls_list.append(e["class"])
-                correct += int(seen[e["step"] - 1] >= 0 and classes[seen[e["step"] - 1]] == e["class"])
+        seen = seen_sockets(peak_sockets(counts, loop.pipe.cfg.run.peak_min), tl["visited"], tl["visit_steps"], classes)
+        cls_list, correct = score_classifications(tl["classifications"], seen, classes, tl["eb2_onset_step"])
     e_mj = float("nan")
     if energy is not None and n:
         e_mj = trial_energy_mj(loop, spikes, energy)

@@ -21,6 +21,9 @@ from robot import camera, event_camera, socketboard
 FIELDS = ("input", "selective", "memory", "gated")
 
 
+RIGS = {"full": "scene.toml", "cpu": "rig_cpu.toml"}  # the camera/DVS rigs shipped in configs/
+
+
 def load_rig(name_or_path: str, overrides=()) -> camera.RigConfig:
     """The camera/DVS config: a path, or a file name inside configs/."""
     path = Path(name_or_path)

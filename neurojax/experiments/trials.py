@@ -8,7 +8,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-RIG_SECTIONS = ("camera", "dvs", "tremor", "scene")
+from robot.world import RIG_SECTIONS, ROBOT_SECTIONS
+
 
 
 @dataclasses.dataclass(frozen=True)
@@ -20,16 +21,11 @@ class Overrides:
 
     @classmethod
     def route(cls, sets) -> "Overrides":
-        """Sort `--set` values by their section: robot.* -> robot config, camera/dvs/tremor/scene -> rig, else pipeline."""
+        """Sort `--set` values by the config that has their section (robot/world.py): rig, robot, else pipeline."""
         pipe, robot, rig = [], [], []
         for s in sets:
-            section = s.split(".", 1)[0].strip()
-            if section == "robot":
-                robot.append(s.split(".", 1)[1])
-            elif section in RIG_SECTIONS:
-                rig.append(s)
-            else:
-                pipe.append(s)
+            section = s.split("=", 1)[0].split(".", 1)[0].strip()
+            (rig if section in RIG_SECTIONS else robot if section in ROBOT_SECTIONS else pipe).append(s)
         return cls(tuple(pipe), tuple(robot), tuple(rig))
 
     def __add__(self, other: "Overrides") -> "Overrides":
@@ -58,13 +54,13 @@ def pick_backend(name: str) -> str:
 def build_loop(cfg: TrialsConfig):
     """Host side: the configs, the arm, the pipeline and the Loop of a trials run, plus what was chosen."""
     from neurojax.experiments import closed_loop as trial
-    from neurojax.experiments.home_pose import load_rig
+    from neurojax.experiments.home_pose import RIGS, load_rig
     from neurojax.paper import build_pipeline, load_config
     from robot import arm as rarm
 
     backend = pick_backend(cfg.backend)
     rig_name = cfg.rig if cfg.rig != "auto" else ("cpu" if backend == "native" else "full")
-    rig = load_rig("scene.toml", (list(trial.CPU_RIG) if rig_name == "cpu" else []) + list(cfg.overrides.rig))
+    rig = load_rig(RIGS[rig_name], cfg.overrides.rig)
     rcfg = rarm.load_config(cfg.robot_config, [f"backend={json.dumps(backend)}", *cfg.overrides.robot])
     arm = rarm.make_arm(rcfg, rig)
     pcfg = load_config(cfg.pipeline_config, list(cfg.overrides.pipeline))
@@ -133,7 +129,7 @@ def summarize(records: list[dict]) -> dict:
                                   "energy_mj": ("mean", "energy_mj")})
     k = sum(int(r["n_correct"]) for r in records)
     n = sum(int(r["n_classifications"]) for r in records)
-    lo, hi = stats.wilson_ci(k, n)
+    lo, hi = stats.wilson_ci(k, n) if n >= stats.MIN_N else (float("nan"), float("nan"))
     s["classification_accuracy"] = {"value": k / n if n else float("nan"), "ci95": [lo, hi], "n": n}
     return {"n_trials": len(records), **{key: s[key] for key in SUMMARY_KEYS},
             **{key: s[key] for key in EXTRA_KEYS},
@@ -147,8 +143,8 @@ def format_table(summary: dict) -> str:
            "mean_offset_mm": "{:.1f} mm", "offset_success_mm": "{:.1f} mm",
            "mean_time_to_contact_s": "{:.1f} s", "contact_rate": "{:.0%}", "bad_rate": "{:.0%}",
            "energy_mj": "{:.0f} mJ"}
-    ptxt = {"servo_success_rate": "68% (250 trials)", "classification_accuracy": "90%",
-            "offset_success_mm": "5 mm", "mean_time_to_contact_s": "~1 min"}
+    from neurojax.paper import reference
+    ptxt = reference.trials_text()
     for key in SUMMARY_KEYS + EXTRA_KEYS:
         e = summary[key]
         f = fmt[key]

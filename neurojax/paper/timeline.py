@@ -1,6 +1,7 @@
 """Read the pipeline's event timeline off recorded spikes (host side, numpy)."""
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -22,6 +23,54 @@ def socket_counts(selective: np.ndarray, labels: np.ndarray, n: int) -> np.ndarr
     return (selective.reshape(T, -1).astype(np.float32) @ onehot).astype(np.int32)
 
 
+def peak_sockets(counts: np.ndarray, peak_min: int) -> np.ndarray:
+    """int[T]: the socket holding most selective spikes at each step, -1 where fewer than `peak_min` spike."""
+    return np.where(counts.sum(axis=1) >= peak_min, np.argmax(counts, axis=1), -1)
+
+
+def settled_peaks(where: np.ndarray, classes: Sequence[str], settle: int = 3) -> tuple[list[str], list[int]]:
+    """(sockets, 1-based steps) where a peak settled: `settle` consecutive steps on one socket, a new one."""
+    visited, steps, run_q, run_n = [], [], -1, 0
+    for t in range(where.shape[0]):
+        run_n = run_n + 1 if where[t] == run_q else 1
+        run_q = where[t]
+        if run_q >= 0 and run_n == settle and (not visited or visited[-1] != classes[run_q]):
+            visited.append(classes[run_q])
+            steps.append(t - settle + 2)
+    return visited, steps
+
+
+def final_selection(where: np.ndarray, visited: Sequence[str], classes: Sequence[str]) -> str | None:
+    """The socket under the peak at the last step, else the last one a peak settled on."""
+    return classes[where[-1]] if where[-1] >= 0 else (visited[-1] if visited else None)
+
+
+def eb2_onset(eb2_intention: np.ndarray, cos_step: int | None) -> int | None:
+    """First step of the EB2 intention at or after the EB1 CoS (1-based)."""
+    T = eb2_intention.shape[0]
+    return first(eb2_intention & (np.arange(T) + 1 >= (cos_step or T + 1)))
+
+
+def seen_sockets(where: np.ndarray, visited: Sequence[str], visit_steps: Sequence[int],
+                 classes: Sequence[str]) -> np.ndarray:
+    """int[T]: the socket under the peak per step; where there is none, that of the last settled peak."""
+    last = np.full(where.shape[0], -1)
+    for step, name in zip(visit_steps, visited):
+        last[step - 1:] = list(classes).index(name)
+    return np.where(where >= 0, where, last)
+
+
+def score_classifications(classifications: Sequence[dict], seen: np.ndarray, classes: Sequence[str],
+                          onset: int | None) -> tuple[list[str], int]:
+    """(classes answered during the search, how many were right): each read-out classification before the
+    EB2 onset against the socket seen at that step (`seen_sockets`: the gate closes a few steps before
+    the classifier answers, so the last settled peak counts where the peak has gone)."""
+    end = onset or seen.shape[0] + 1
+    answers = [e for e in classifications if e["step"] < end]
+    right = sum(int(seen[e["step"] - 1] >= 0 and classes[seen[e["step"] - 1]] == e["class"]) for e in answers)
+    return [e["class"] for e in answers], right
+
+
 def timeline(spikes: dict[str, np.ndarray], classes: tuple[str, ...], labels: np.ndarray | None,
              classifier_out: str, peak_min: int = 10, settle: int = 3,
              counts: np.ndarray | None = None) -> dict:
@@ -36,14 +85,8 @@ def timeline(spikes: dict[str, np.ndarray], classes: tuple[str, ...], labels: np
         counts = socket_counts(spikes["selective"], labels, len(classes))
     T = counts.shape[0]
     count = counts.sum(axis=1)
-    where = np.where(count >= peak_min, np.argmax(counts, axis=1), -1)
-    visited, settled, run_q, run_n = [], [], -1, 0
-    for t in range(T):
-        run_n = run_n + 1 if where[t] == run_q else 1
-        run_q = where[t]
-        if run_q >= 0 and run_n == settle and (not visited or visited[-1] != classes[run_q]):
-            visited.append(classes[run_q])
-            settled.append(t - settle + 2)
+    where = peak_sockets(counts, peak_min)
+    visited, settled = settled_peaks(where, classes, settle)
     cls = spikes[classifier_out].reshape(T, -1)
     classifications = [{"step": int(t) + 1, "class": classes[int(np.argmax(cls[t]))]}
                        for t in np.flatnonzero(cls.any(axis=1))]
@@ -53,7 +96,7 @@ def timeline(spikes: dict[str, np.ndarray], classes: tuple[str, ...], labels: np
     if cos is not None:
         quiet = np.flatnonzero(~node["precondition"][cos - 1:])
         release = int(quiet[0]) + cos if quiet.size else None
-    onset = first(node["eb2_intention"] & (np.arange(T) + 1 >= (cos or T + 1)))
+    onset = eb2_onset(node["eb2_intention"], cos)
     actor = spikes["actor"].reshape(T, -1)
     window = actor[onset - 1:onset + 9] if onset else actor[:0]
     return {
@@ -64,7 +107,7 @@ def timeline(spikes: dict[str, np.ndarray], classes: tuple[str, ...], labels: np
         "peak_location": visited[0] if visited else None,
         "visited": visited,
         "visit_steps": settled,
-        "final_selection": classes[where[-1]] if where[-1] >= 0 else (visited[-1] if visited else None),
+        "final_selection": final_selection(where, visited, classes),
         "classifications": classifications,
         "first_classification": classifications[0] if classifications else None,
         "cod_steps": [int(t) + 1 for t in np.flatnonzero(node["eb1_cod"])],

@@ -34,13 +34,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from robot.world import RIG_SECTIONS, ROBOT_SECTIONS
 from neurojax.engine import sharding
+from neurojax.engine.network import pack_spikes, unpack_spikes
 from neurojax.paper.timeline import NSM_NODES
 
 # run.* keys fixed by the scan's own arguments (trials, steps, rig): not scannable
 FIXED_RUN_KEYS = {"run.target": "--targets", "run.seed": "--seed/--trials", "run.steps": "--steps",
                   "run.scene": "--rig/--set"}
-RIG_SECTIONS = ("camera.", "dvs.", "tremor.", "scene.")
+WORLD_KEYS = tuple(f"{s}." for s in RIG_SECTIONS + ROBOT_SECTIONS)  # camera/DVS/robot keys: robot mode only
 HOME_METRICS = ("final_selection_rate", "cos_rate", "mean_eb2_onset_step", "classification_accuracy",
                 "spikes_per_step", "energy_mj")
 ROBOT_METRICS = ("servo_success_rate", "servo_success_rate_outline", "servo_success_rate_4mm",
@@ -217,7 +219,7 @@ def _home_trial(net, onehot, pops, cls_out, pack, params, state, events, user):
                "nsm": jnp.concatenate([sp[k] for k in NSM_NODES]), "actor": sp["actor"],
                "count": jnp.stack([sp[k].sum(dtype=jnp.int32) for k in pops])}
         if pack:
-            out["packed"] = jnp.packbits(jnp.concatenate([sp[k] for k in pops]))
+            out["packed"] = pack_spikes(sp, pops)
         return s, out
 
     return jax.lax.scan(body, state, events)[1]
@@ -236,38 +238,24 @@ def batched_home(net, labels: np.ndarray, classifier_out: str, pack: bool) -> Ca
     return jax.jit(jax.vmap(f, (0, 0, None, None)))
 
 
-def _first(x: np.ndarray) -> int | None:
-    idx = np.flatnonzero(x)
-    return int(idx[0]) + 1 if idx.size else None
-
-
 def home_metrics(out: dict[str, np.ndarray], classes: Sequence[str], peak_min: int, settle: int = 3) -> dict:
     """One trial's timeline numbers from its per-step summaries (host numpy; 1-based steps).
 
-    The same rules as `neurojax.paper.timeline.timeline` (peaks settle on a socket after `settle`
-    steps with >= peak_min selective spikes; final selection; CoS; EB2 onset after CoS) and, as in
-    `neurojax.experiments.closed_loop.record`, each read-out classification before EB2 onset is scored against the
-    socket under the selective peak at that step.
+    The read-out rules of `neurojax.paper.timeline` (settled peaks, final selection, CoS, EB2 onset,
+    classification scoring), the ones `timeline` and the trial records use.
     """
+    from neurojax.paper import timeline as tl
     sel, cls, nsm = out["sel"], out["cls"], out["nsm"]
-    T = sel.shape[0]
-    where = np.where(sel.sum(1) >= peak_min, sel.argmax(1), -1)
-    visited, run_q, run_n = [], -1, 0
-    for t in range(T):
-        run_n = run_n + 1 if where[t] == run_q else 1
-        run_q = where[t]
-        if run_q >= 0 and run_n == settle and (not visited or visited[-1] != classes[run_q]):
-            visited.append(classes[run_q])
-    final = classes[where[-1]] if where[-1] >= 0 else (visited[-1] if visited else None)
+    where = tl.peak_sockets(sel, peak_min)
+    visited, visit_steps = tl.settled_peaks(where, classes, settle)
     node = {k: nsm[:, i] for i, k in enumerate(NSM_NODES)}
-    cos = _first(node["eb1_cos"])
-    onset = _first(node["eb2_intention"] & (np.arange(T) + 1 >= (cos or T + 1)))
-    steps = np.flatnonzero(cls.any(axis=1))
-    steps = steps[steps + 1 < (onset or T + 1)]
-    guess = cls[steps].argmax(1)
-    correct = int(((where[steps] >= 0) & (where[steps] == guess)).sum())
-    return {"final_selection": final, "visited": visited, "cos_step": cos, "eb2_onset_step": onset,
-            "n_classifications": int(steps.size), "n_correct": correct,
+    cos = tl.first(node["eb1_cos"])
+    onset = tl.eb2_onset(node["eb2_intention"], cos)
+    answers = [{"step": int(t) + 1, "class": classes[int(cls[t].argmax())]} for t in np.flatnonzero(cls.any(axis=1))]
+    seen = tl.seen_sockets(where, visited, visit_steps, classes)
+    guesses, correct = tl.score_classifications(answers, seen, classes, onset)
+    return {"final_selection": tl.final_selection(where, visited, classes), "visited": visited, "cos_step": cos,
+            "eb2_onset_step": onset, "n_classifications": len(guesses), "n_correct": correct,
             "spikes_per_step": float(out["count"].sum(1).mean())}
 
 
@@ -334,7 +322,7 @@ class HomeScan:
         self.energy_steps = int(energy_steps)
         self.timing = Timing()
         for k in self.keys:
-            if k.startswith(RIG_SECTIONS) or k.startswith("robot."):
+            if k.startswith(WORLD_KEYS):
                 raise ValueError(f"{k}: home scans share one event stream; camera/DVS/robot keys scan "
                                  "only in --mode robot")
         self.cfgs = {}
@@ -439,16 +427,7 @@ class HomeScan:
 
 def unpack(pipe, packed: np.ndarray) -> dict[str, np.ndarray]:
     """uint8[..., nbytes] packed spikes of `_home_trial` -> population -> bool[..., *shape]."""
-    pops = tuple(pipe.net.spec.populations)
-    shapes = [tuple(pipe.net.spec.populations[p].shape) for p in pops]
-    sizes = [math.prod(s) for s in shapes]
-    lead = packed.shape[:-1]
-    bits = np.unpackbits(packed, axis=-1, count=sum(sizes)).astype(bool)
-    out, lo = {}, 0
-    for p, n, shp in zip(pops, sizes, shapes):
-        out[p] = bits[..., lo:lo + n].reshape(lead + shp)
-        lo += n
-    return out
+    return unpack_spikes(pipe.net.spec, tuple(pipe.net.spec.populations), packed)
 
 
 # ------------------------------------------------------------------------------------ robot mode
@@ -491,8 +470,9 @@ def robot_chunk_runner(keys: Sequence[str], build_loop: Callable[[list[str]], An
 
 # ------------------------------------------------------------------------------------ plots
 def plot_scan(table: list[dict], keys: Sequence[str], metrics: Sequence[str], out: Path,
-              random: bool = False) -> list[Path]:
-    """Heatmaps (2-key grid), lines (1 key) or scatter plots (random / more keys) of each metric."""
+              random: bool = False, config: str | None = None) -> list[Path]:
+    """Heatmaps (2-key grid), lines (1 key) or scatter plots (random / more keys) of each metric, titled
+    with the number of points and the config they vary."""
     from neurojax.experiments import record_plots as plots_sweep
     out = Path(out)
     paths = []
@@ -500,15 +480,15 @@ def plot_scan(table: list[dict], keys: Sequence[str], metrics: Sequence[str], ou
         if not any(isinstance(r.get(m), (int, float)) and r.get(m) == r.get(m) for r in table):
             continue
         if len(keys) == 2 and not random:
-            paths.append(plots_sweep.heatmap(table, keys[0], keys[1], m, out / f"scan_{m}.png"))
+            paths.append(plots_sweep.heatmap(table, keys[0], keys[1], m, out / f"scan_{m}.png", config=config))
         elif len(keys) == 1:
-            paths.append(plots_sweep.lines(table, keys[0], m, None, out / f"scan_{m}.png"))
+            paths.append(plots_sweep.lines(table, keys[0], m, None, out / f"scan_{m}.png", config=config))
         else:
-            paths.append(_scatter(table, keys, m, out / f"scan_{m}.png"))
+            paths.append(_scatter(table, keys, m, out / f"scan_{m}.png", config))
     return paths
 
 
-def _scatter(table, keys, value, path) -> Path:
+def _scatter(table, keys, value, path, config: str | None = None) -> Path:
     from matplotlib.figure import Figure
     fig = Figure(figsize=(3.2 * len(keys), 3.0), dpi=100)
     axes = fig.subplots(1, len(keys), squeeze=False)[0]
@@ -516,6 +496,7 @@ def _scatter(table, keys, value, path) -> Path:
         ax.scatter([float(r[k]) for r in table], [float(r[value]) for r in table], s=12)
         ax.set_xlabel(k, fontsize=8)
         ax.set_ylabel(value, fontsize=8)
+    fig.suptitle(f"{value}, n = {len(table)} points" + (f" ({config})" if config else ""), fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     return Path(path)

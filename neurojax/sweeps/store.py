@@ -26,6 +26,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from neurojax.experiments import progress
+
 RECORDS = "records.csv"
 META = "meta.json"
 META_VERSION = 1
@@ -281,27 +283,10 @@ def _check_meta(path: Path, new: Mapping) -> dict:
 # Progress
 # ---------------------------------------------------------------------------------------------
 
-def _duration(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "?"
-    s = int(round(seconds))
-    h, m, s = s // 3600, s // 60 % 60, s % 60
-    return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
-
-
 def progress_line(done: int, total: int, ran: int, elapsed_s: float, unit: str = "trials") -> str:
-    """One progress line: `done/total (pct) | rate unit/s | elapsed | ETA`.
-
-    Args: done: items recorded, including those a resume skipped; total: all items; ran: items run
-    in this process (the rate's numerator; the first chunk's time includes JIT compilation);
-    elapsed_s: wall time since this process started the sweep.
-    """
-    pct = 100.0 * done / total if total else 100.0
-    rate = ran / elapsed_s if elapsed_s > 0 and ran else float("nan")
-    eta = (total - done) / rate if rate > 0 else float("nan")
-    rate_txt = f"{rate:.3g}" if math.isfinite(rate) else "?"
-    return (f"{done}/{total} {unit} ({pct:.0f}%) | {rate_txt} {unit}/s | "
-            f"elapsed {_duration(elapsed_s)} | ETA {_duration(eta if done < total else 0.0)}")
+    """One progress line (`experiments.progress.line`); the rate counts only the `ran` items of this process
+    (`done` includes those a resume skipped; the first chunk's time includes JIT compilation)."""
+    return progress.line("", done, total, unit, elapsed_s, ran / elapsed_s if elapsed_s > 0 and ran else math.nan)
 
 
 def _show(stream: TextIO, line: str, tty: bool) -> None:

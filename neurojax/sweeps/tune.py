@@ -194,9 +194,9 @@ def check_space(space: Sequence[Param], config=None, sets: Sequence[str] = ()) -
     """Load the config at each key's lo and hi (config validation: a bad key or a value outside the
     hardware's integer range raises a ValueError naming it) before anything runs."""
     from neurojax.paper import load_config
-    from neurojax.sweeps.scan import FIXED_RUN_KEYS, RIG_SECTIONS
+    from neurojax.sweeps.scan import FIXED_RUN_KEYS, WORLD_KEYS
     for p in space:
-        if p.key in FIXED_RUN_KEYS or p.key.startswith(RIG_SECTIONS) or p.key.startswith("robot."):
+        if p.key in FIXED_RUN_KEYS or p.key.startswith(WORLD_KEYS):
             raise ValueError(f"{p.key} cannot be tuned at the home pose (run/camera/DVS/robot key)")
         for v in (p.lo, p.hi):
             try:

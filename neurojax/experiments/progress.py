@@ -27,8 +27,8 @@ def line(label: str, done: int, total: int, unit: str, elapsed_s: float, rate: f
         rate = done / elapsed_s if elapsed_s > 0 and done > 0 else math.nan
     eta = 0.0 if done >= total else (total - done) / rate if rate > 0 else math.nan
     rate_txt = f"{rate:.3g}" if math.isfinite(rate) else "?"
-    return (f"{label}: {done}/{total} {unit} ({pct:.0f}%) | {rate_txt} {unit}/s | "
-            f"elapsed {duration(elapsed_s)} | ETA {duration(eta)}")
+    return (f"{label}: " if label else "") + (f"{done}/{total} {unit} ({pct:.0f}%) | {rate_txt} {unit}/s | "
+                                               f"elapsed {duration(elapsed_s)} | ETA {duration(eta)}")
 
 
 class Progress:

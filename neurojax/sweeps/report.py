@@ -23,8 +23,9 @@ RULE_TEXT = {"servo_success_rate": "servo success: plug footprint on the target'
 SHORT_RULE = {"servo_success_rate": "perimeter (paper)", "servo_success_rate_outline": "outline",
               "servo_success_rate_4mm": "{r:g} mm"}
 OUTCOMES = ("success", "wrong socket", "off any socket", "no contact")
-# summary.json keys written by the command around `trials.summarize` (not recomputable from records)
-CLI_KEYS = ("meta", "energy_note", "provenance", "seed_set", "success_radius_mm")
+# summary.json keys not recomputed from records: the command's own, and the paper's figures (configs/)
+CLI_KEYS = ("meta", "energy_note", "provenance", "seed_set", "success_radius_mm", "paper_simulated")
+
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,11 +56,10 @@ def _path_or_none(value: Any) -> Path | None:
 
 def strict_geometry(meta: Mapping) -> tuple[Any, float]:
     """(outlines mm f64[4, k, 2] in SOCKETS order, success radius mm) of the configs a folder used."""
-    from neurojax.experiments.closed_loop import CPU_RIG
-    from neurojax.experiments.home_pose import load_rig
+    from neurojax.experiments.home_pose import RIGS, load_rig
     from robot import arm as rarm
     from robot import socketboard
-    rig = load_rig("scene.toml", (list(CPU_RIG) if meta.get("rig") == "cpu" else []) + list(meta.get("rig_set", [])))
+    rig = load_rig(RIGS[meta.get("rig", "full")], list(meta.get("rig_set", [])))
     rcfg = rarm.load_config(_path_or_none(meta.get("robot_config")), list(meta.get("robot_set", [])))
     return socketboard.socket_outlines(rig.scene) * 1e3, rcfg.controller.success_radius * 1e3
 
@@ -180,17 +180,19 @@ def _seeds_text(run: Run) -> str:
 
 def headline_rows(run: Run) -> list[list[str]]:
     """metric, value [CI], n, paper: the three rules, classification, offsets, time, contact, bad, energy."""
-    s, paper, r = run.summary, run.summary["paper_simulated"], run.success_radius_mm
+    from neurojax.paper import reference
+    s, paper, r = run.summary, reference.trials(), run.success_radius_mm
+    text = reference.trials_text()
     rows = [[RULE_TEXT[k].format(r=r), fmt_rate(s[k]), str(s[k]["n"]),
              _pct(paper["servo_success_rate"]) if k == "servo_success_rate" else ""]
             for k in RULE_TEXT]
     rows += [["classification in the loop", fmt_rate(s["classification_accuracy"]),
               str(s["classification_accuracy"]["n"]), _pct(paper["classification_accuracy"])],
              ["offset of the successful contacts (paper's rule)", fmt_mean(s["offset_success_mm"], "mm"),
-              str(s["offset_success_mm"]["n"]), f"{paper.get('offset_success_mm', 5.0):g} mm"],
+              str(s["offset_success_mm"]["n"]), text["offset_success_mm"]],
              ["offset of all contacts", fmt_mean(s["mean_offset_mm"], "mm"), str(s["mean_offset_mm"]["n"]), ""],
              ["time to contact", fmt_mean(s["mean_time_to_contact_s"], "s"), str(s["mean_time_to_contact_s"]["n"]),
-              "~1 min"],
+              text["mean_time_to_contact_s"]],
              ["contact", fmt_rate(s["contact_rate"]), str(s["contact_rate"]["n"]), ""],
              ["bad physics (NaN)", fmt_rate(s["bad_rate"]), str(s["bad_rate"]["n"]), ""]]
     if _ok(s["energy_mj"]["value"]):

@@ -3,8 +3,7 @@
 # and optionally the same sweep with tracking.radius=9.
 # Usage: OUT=DIR [STAGES="camera sweep bench1024 sweep_r9"] [LIMIT=585] bash benchmarks/gpu_sweep.sh
 # (needs mujoco-mjx; the default stages take ~7 min on an H100). Everything lands in DIR/gpu_sweep.tgz,
-# re-packed after each stage: the device tool returns at most 8 files per call, and a call cut short
-# still returns the stages that finished.
+# re-packed after each stage, so a run cut short still leaves the stages that finished.
 set -u
 OUT=${OUT:-runs/gpu_sweep}; mkdir -p "$OUT"
 STAGES=${STAGES:-camera sweep bench1024}
@@ -20,7 +19,7 @@ left() {  # seconds left of LIMIT less $1, at least 1 (timeout 0 would mean no l
 pack() { tar czf "$OUT/gpu_sweep.tgz" -C "$W" .; }
 sweep() {  # name, extra args: the 250-trial sweep of docs/reproduction.md
   local name=$1; shift
-  /usr/bin/time -f 'wall %e s' timeout $(left 10) python3 -m neurojax.cli trials --n 250 --target random \
+  /usr/bin/time -f 'wall %e s' timeout $(left 10) python3 -m neurojax trials --n 250 --target random \
     --seed 0 --backend mjx --rig full --time-limit 30 --chunk 250 --no-energy --out "$W/$name" "$@" \
     > "$W/$name.log" 2>&1
   tail -12 "$W/$name.log"

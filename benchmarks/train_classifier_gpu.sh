@@ -1,18 +1,18 @@
 #!/usr/bin/env bash
-# Train and evaluate classifier runs side by side on one GPU (how the shipped weights were made, session 5).
+# Train and evaluate classifier runs side by side on one GPU (the recipe of the shipped weights).
 # Usage: OUT=DIR [BUDGET=440] bash benchmarks/train_classifier_gpu.sh   (needs flax/optax; ~8 min on an H100)
 # Senses the training scenes and both held-out seeds once into /tmp/c, then trains W1 (fresh init, the
 # default 45-epoch schedule: the shipped file is its epoch-42 checkpoint) and W2 (a fine-tune of the
-# weights in the package; in session 5 those were the previous, gate-7 weights) in parallel, each
+# weights in the package; for the shipped file those were the gate-7 weights of commit efcb43c) in parallel, each
 # stopped by the time guard with its last per-epoch checkpoint kept, and evaluates each on held-out seed 1 (validation) and seed 0 (test).
-# Everything lands in DIR/cls.tgz too: the device tool returns at most 8 files per call.
+# Everything lands in DIR/cls.tgz too, one file to copy back.
 set -u
 OUT=${OUT:-runs/cls_gpu}; mkdir -p "$OUT"
 export PYTHONUNBUFFERED=1
 T0=$(date +%s)
 python3 - <<'PY' > "$OUT/data.log" 2>&1
 import time
-from neurojax.classifier import config, train
+from neurojax.experiments.classifier import config, train
 for s in (0, 1):
     t = time.time()
     cfg = config.load_config(None, ['train.cache_dir="/tmp/c"', f"eval.seed={s}"])
@@ -22,10 +22,10 @@ PY
 export XLA_PYTHON_CLIENT_MEM_FRACTION=0.4
 run() {  # name, extra train-classifier arguments...
   v=$1; shift
-  timeout $(( ${BUDGET:-440} - ($(date +%s) - T0) )) python3 -m neurojax.cli train-classifier --cache /tmp/c \
+  timeout $(( ${BUDGET:-440} - ($(date +%s) - T0) )) python3 -m neurojax train-classifier --cache /tmp/c \
     --out "$OUT/cls$v.npz" "$@" > "$OUT/train$v.log" 2>&1
   for s in 1 0; do
-    python3 -m neurojax.cli eval-classifier --cache /tmp/c --weights "$OUT/cls$v.npz" --seed $s \
+    python3 -m neurojax eval-classifier --cache /tmp/c --weights "$OUT/cls$v.npz" --seed $s \
       --out "$OUT/ev$v$s" > "$OUT/ev$v$s.log" 2>&1
   done
 }

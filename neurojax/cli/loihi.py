@@ -1,6 +1,6 @@
 """`neurojax loihi`: Loihi resource, partition, energy and latency estimate of the pipeline network.
 
-Uses `neurojax.paper.build_pipeline(cfg)` when that exists, else the built-in paper-like demo.
+Costs the paper's pipeline (`neurojax.paper.build_pipeline`), or with `--demo` a small built-in network.
 `--from-run DIR` reads DIR/traces.npz: keys "spikes/<population or input>", bool [T, *shape].
 """
 from __future__ import annotations

@@ -12,7 +12,9 @@ def add_arguments(p) -> None:
     p.add_argument("--config", type=Path, default=None, help="pipeline TOML (default configs/paper.toml)")
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
                    help="override config values, e.g. --set memory.kernel.amp_exc=12 run.peak_min=12")
-    p.add_argument("--seeds", type=int, default=50, help="seeds per target (seeds 0 .. N - 1)")
+    p.add_argument("--seeds", type=int, default=50, help="seeds per target (seeds SEED .. SEED + N - 1)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="first seed: below 1,000,000 development, from 1,000,000 evaluation (the paper comparison)")
     p.add_argument("--steps", type=int, default=400, help="time steps of 20 ms per run")
     p.add_argument("--batch", type=int, default=16, help="seeds per compiled call (memory)")
     p.add_argument("--targets", default="usb,ethernet,hdmi,displayport", help="comma-separated desired sockets")
@@ -37,7 +39,9 @@ def main(args) -> int:
         raise ValueError(f"--targets {args.targets!r}; allowed: a comma list of {', '.join(CLASSES)}")
     cfg = load_config(args.config, args.set)
     check_dir(args.out, OUTPUTS, args.overwrite)
-    seeds = list(range(args.seeds))
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    seeds = list(range(args.seed, args.seed + args.seeds))
 
     def runs(numerics: str) -> list[dict]:
         with Progress(len(seeds) * len(targets), "runs", f"reproduce ({numerics})") as bar:
@@ -54,6 +58,8 @@ def main(args) -> int:
         text += "\n\n## float\n\n" + rp.table(floats, targets) + "\n\n## fixed vs float\n\n"
         text += "\n".join(f"- {k}: differs in {v['differ']}/{v['of']} runs, median shift {v['median_abs_shift']:.0f} steps"
                           for k, v in div.items())
+    from neurojax.experiments.seeds import seed_set
+    text = f"seeds {seeds[0]}..{seeds[-1]} per target ({seed_set(seeds)})\n\n" + text
     (args.out / "table.md").write_text(text + "\n")
     provenance.write(args.out / "summary.json", provenance.home_run(cfg, args.config, args.set))
     print(text)

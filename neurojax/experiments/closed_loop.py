@@ -325,14 +325,19 @@ def _mjx_steps(loop: Loop, steps: int, c: _MJXCarry, t0) -> tuple[_MJXCarry, tup
     return jax.lax.scan(body, c, t0 + jnp.arange(steps, dtype=jnp.int32))
 
 
+def _with_device_arrays(loop: Loop, arrays: _Arrays, arm: rarm.Arm) -> Loop:
+    """`_with_arrays`, and the arm's model and arrays traced too (the MJX path)."""
+    return dataclasses.replace(_with_arrays(loop, arrays), arm=arm)
+
+
 @partial(jax.jit, static_argnums=0)
-def _mjx_start_batch(loop, keys, user):
-    return jax.vmap(partial(_mjx_start, loop))(keys, user)
+def _mjx_start_batch(loop, arrays, arm, keys, user):
+    return jax.vmap(partial(_mjx_start, _with_device_arrays(loop, arrays, arm)))(keys, user)
 
 
 @partial(jax.jit, static_argnums=(0, 1))
-def _mjx_steps_batch(loop, steps, carry, t0):
-    return jax.vmap(partial(_mjx_steps, loop, steps), in_axes=(0, None))(carry, t0)
+def _mjx_steps_batch(loop, steps, arrays, arm, carry, t0):
+    return jax.vmap(partial(_mjx_steps, _with_device_arrays(loop, arrays, arm), steps), in_axes=(0, None))(carry, t0)
 
 
 def run_mjx(loop: Loop, seeds, targets, steps: int | None = None, segment: int = SEGMENT,
@@ -350,11 +355,12 @@ def run_mjx(loop: Loop, seeds, targets, steps: int | None = None, segment: int =
     keys = jnp.stack([jax.random.PRNGKey(int(s)) for s in seeds])
     user = jnp.asarray(np.stack([loop.pipe.user_input(t) for t in targets]))
     (keys, user), n = sharding.shard_batch((keys, user))  # trials spread over all devices
-    carry = _mjx_start_batch(loop, keys, user)
+    arrays = _arrays(loop)
+    carry = _mjx_start_batch(loop, arrays, loop.arm, keys, user)
     seg = max(1, min(segment, total))
     parts, t = [], 0
     while t < total:
-        carry, out = _mjx_steps_batch(loop, seg, carry, jnp.int32(t))
+        carry, out = _mjx_steps_batch(loop, seg, arrays, loop.arm, carry, jnp.int32(t))
         parts.append([np.asarray(a)[:n] for a in out])
         t += seg
         done = np.asarray(carry.done)[:n]

@@ -23,7 +23,6 @@ import dataclasses
 import hashlib
 import itertools
 import json
-import math
 import time
 import tomllib
 from functools import partial

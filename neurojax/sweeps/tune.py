@@ -13,8 +13,8 @@ its arguments and a deterministic objective; a resumed run replays the recorded 
 `HomeObjective` is the pipeline's objective: home-pose runs of every point on fixed trials
 (seeds x targets) through `neurojax.sweeps.scan.HomeScan` (batched, one compiled program per structure
 group, shared across generations), scored (final_selection_rate, -spikes_per_step).
-`write_tuned_config` writes the best point as a copy of configs/paper.toml with only the tuned values
-changed, each commented "tuned: was X". docs/tuning.md.
+`write_tuned_config` writes the best point as a config that `extends` paper.toml and lists only the
+tuned values, each commented "tuned: was X". docs/tuning.md.
 """
 from __future__ import annotations
 

@@ -90,7 +90,7 @@ def main(args) -> int:
         rig_set, pipe_set = list(routed.rig), list(routed.pipeline)
         if args.numerics:
             pipe_set.append(f"run.numerics={json.dumps(args.numerics)}")
-        rig = load_rig(RIGS[args.rig], rig_set)
+        rig = load_rig(RIGS["full" if args.rig == "auto" else args.rig], rig_set)
         meta.update(steps=args.steps, energy_steps=args.energy_steps)
         t0 = time.monotonic()
         runner = scan.HomeScan(keys, points, config=args.config,

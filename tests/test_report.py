@@ -11,12 +11,13 @@ from neurojax.sweeps import report
 from neurojax.sweeps import store as sweep
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
-FOLDERS = sorted(p.parent.name for p in RESULTS.glob("*/summary.json") if (p.parent / "records.csv").is_file())
+FOLDERS = sorted(str(p.parent.relative_to(RESULTS)) for p in RESULTS.rglob("summary.json")
+                 if (p.parent / "records.csv").is_file())
 # Folders written before the outline and 4 mm rules, offset_success_mm and by_target existed: their
 # summaries are checked on the keys they have, and their records get the two rules derived.
-OLD_FORMAT = {"trials16_cpu", "trials16_g10_cpu_full", "trials16_r9_cpu_full", "trials16_sepgate_cpu_full",
-              "trials16_sepgate_r9_cpu_full", "trials250", "trials250_notrack", "trials250_radius9",
-              "trials250_track_run2", "trials64_cpu_full", "trials8_cpu_full"}
+OLD_FORMAT = {"trials16_sepgate_cpu_full"} | {f"archive/{n}" for n in (
+    "trials16_cpu", "trials16_g10_cpu_full", "trials16_r9_cpu_full", "trials16_sepgate_r9_cpu_full", "trials250",
+    "trials250_notrack", "trials250_radius9", "trials250_track_run2", "trials64_cpu_full", "trials8_cpu_full")}
 
 
 @pytest.mark.parametrize("name", FOLDERS)

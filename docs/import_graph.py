@@ -4,6 +4,7 @@ Run from the repository root: python docs/import_graph.py. The layers and the im
 tests/test_layers.py, so the picture shows what that test checks.
 """
 import sys
+import textwrap
 from collections import defaultdict
 from pathlib import Path
 
@@ -49,8 +50,8 @@ def main() -> None:
             ax.add_patch(FancyBboxPatch((x, y), w, 0.9, boxstyle="round,pad=0.02", fc="#eef3fb", ec="#3a5a8c"))
             ax.text(x + 0.1, y + 0.72, layer.replace("neurojax.", "neurojax/") + "/", fontsize=10, weight="bold",
                     va="center")
-            mods = ", ".join(modules_of(layer))
-            ax.text(x + 0.1, y + 0.32, mods, fontsize=7, va="center", wrap=True, color="0.25")
+            mods = textwrap.fill(", ".join(modules_of(layer)), width=int(w * 15))
+            ax.text(x + 0.1, y + 0.3, mods, fontsize=7, va="center", color="0.25")
             centre[layer] = (x + w / 2, y)
     order = [layer for row in ROWS for layer in row]
     for (src, dst), n in sorted(package_edges().items()):

@@ -125,3 +125,9 @@ def test_a_config_that_extends_another_hashes_both(tmp_path):
     child.write_text('extends = "paper.toml"\n[run]\nsteps = 7\n')
     p = prov.collect({"paper.toml": child}, "", [])
     assert list(p["config_sha256"]) == [str(child), "configs/paper.toml"]
+
+
+def test_command_is_recorded_as_typed():
+    assert prov.command(["/venv/bin/neurojax", "run", "--seed", "3"]) == ["neurojax", "run", "--seed", "3"]
+    assert prov.command(["/src/neurojax/__main__.py", "trials"]) == ["neurojax", "trials"]
+    assert prov.command(["bench.py", "--n", "2"]) == ["bench.py", "--n", "2"]

@@ -125,6 +125,14 @@ def weights_path(weights: str | Path | None) -> Path:
     return Path(weights) if weights else Path(DEFAULT_PATH)
 
 
+def command(argv: Sequence[str]) -> list[str]:
+    """The command line as a user would type it: `neurojax ARGS` for the entry script or `python -m neurojax`."""
+    argv = list(argv)
+    if argv and Path(argv[0]).name in ("neurojax", "__main__.py"):
+        return ["neurojax", *argv[1:]]
+    return argv
+
+
 def collect(configs: Mapping[str, str | Path | None], weights: str | Path | None, overrides: Sequence[str],
             argv: Sequence[str] | None = None, root: Path | None = None) -> dict:
     """The provenance dict of a run.
@@ -143,7 +151,7 @@ def collect(configs: Mapping[str, str | Path | None], weights: str | Path | None
             "config_sha256": {config_label(p): sha256_file(p) for p in files},
             "classifier_weights_sha256": sha256_file(weights_path(weights)),
             "overrides": list(overrides), "versions": versions(), "device": device(),
-            "command": list(sys.argv if argv is None else argv)}
+            "command": command(sys.argv if argv is None else argv)}
 
 
 def home_run(cfg, config: str | Path | None, sets: Sequence[str]) -> dict:

@@ -176,3 +176,14 @@ def test_config_missing_section_is_named(tmp_path):
     bad.write_text(text[:text.index("[nsm]")] + text[text.index("[actor]"):])
     with pytest.raises(ValueError, match="bad.toml: nsm: missing value"):
         load_config(bad)
+
+
+def test_neuron_config_ranges_are_the_engines():
+    """One owner of the register widths: a config value the engine would refuse is refused by the loader."""
+    import dataclasses as dc
+
+    from neurojax.engine.neurons.spec import RANGES
+    from neurojax.paper.component import NeuronConfig
+    for f in dc.fields(NeuronConfig):
+        if f.name in RANGES:
+            assert f.metadata["range"] == RANGES[f.name], f.name

@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 from neurojax.engine.config import choices, rng
 from neurojax.engine.network import Connect
-from neurojax.engine.neurons.spec import NeuronSpec
+from neurojax.engine.neurons.spec import RANGES, NeuronSpec
 
 
 @dataclasses.dataclass(frozen=True)
@@ -14,16 +14,17 @@ class NeuronConfig:
     """One population's Loihi neuron parameters, as in the paper's Neuron Parameters table."""
 
     model: str = dataclasses.field(default="lif", metadata=choices("lif", "reset", "refractory"))
-    du: int = dataclasses.field(default=0, metadata=rng(0, 4095))
-    dv: int = dataclasses.field(default=0, metadata=rng(0, 4095))
-    vth: int = dataclasses.field(default=1, metadata=rng(0, (1 << 17) - 1))
-    bias_mant: int = dataclasses.field(default=0, metadata=rng(-4096, 4095))
-    bias_exp: int = dataclasses.field(default=0, metadata=rng(-23, 7))
+    # the ranges are the engine's (neurojax.engine.neurons.spec.RANGES): one owner of the register widths
+    du: int = dataclasses.field(default=0, metadata=rng(*RANGES["du"]))
+    dv: int = dataclasses.field(default=0, metadata=rng(*RANGES["dv"]))
+    vth: int = dataclasses.field(default=1, metadata=rng(*RANGES["vth"]))
+    bias_mant: int = dataclasses.field(default=0, metadata=rng(*RANGES["bias_mant"]))
+    bias_exp: int = dataclasses.field(default=0, metadata=rng(*RANGES["bias_exp"]))
     reset_interval: int = dataclasses.field(default=1, metadata=rng(1, 1 << 16))
     reset_offset: int = dataclasses.field(default=0, metadata=rng(0, 1 << 16))
     refractory_period: int = dataclasses.field(default=0, metadata=rng(0, 1 << 16))
-    u0: int = dataclasses.field(default=0, metadata=rng(-(1 << 23) + 1, (1 << 23) - 1))  # initial u
-    v0: int = dataclasses.field(default=0, metadata=rng(-(1 << 23) + 1, (1 << 23) - 1))  # initial v
+    u0: int = dataclasses.field(default=0, metadata=rng(*RANGES["u0"]))  # initial u
+    v0: int = dataclasses.field(default=0, metadata=rng(*RANGES["v0"]))  # initial v
 
     def spec(self, shape) -> NeuronSpec:
         """The NeuronSpec of a population of this kind and `shape`."""

@@ -1,7 +1,7 @@
 """Physics environment: the iiwa peg arm over the socketboard, one interface, two backends.
 
 `make_arm(cfg, rig) -> Arm` (host side, raises on bad config; the board and camera come from the rig's
-scene, robot/world.py), `reset(arm, key) -> ArmState`,
+scene, robot/mjcf.py arm_board and arm_camera), `reset(arm, key) -> ArmState`,
 `step(arm, state, actor_counts, key) -> (ArmState, ArmObs)`: one control step (n_substeps physics
 substeps, 20 ms by default). Backend "native": C MuJoCo on one scratch `MjData` per model (states
 are plain arrays; loop over trials in Python; not thread-safe). Backend "mjx": pure JAX,

@@ -1,7 +1,7 @@
 """Host-side cost of turning a trial's step log into its record (`neurojax.experiments.closed_loop.record`), per trial.
 
 Usage: python benchmarks/bench_records.py [--trials 16] [--time-limit 30] [--rate 0.01] [--threads 2]
-Builds the full-rig loop, fills a StepLog with random spikes (every population, `--rate` per
+Builds the full-rig env, fills a StepLog with random spikes (every population, `--rate` per
 neuron and step) and times `record` serially and in a thread pool (as `neurojax trials` does).
 Prints one JSON line.
 """
@@ -28,22 +28,22 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=0.01)
     ap.add_argument("--threads", type=int, default=2)
     a = ap.parse_args()
-    loop, _ = cmd.build_loop(cmd.TrialsConfig(backend="native", rig="full", time_limit_s=a.time_limit))
-    B, T = a.trials, loop.steps
+    env, _ = cmd.build_env(cmd.TrialsConfig(backend="native", rig="full", time_limit_s=a.time_limit))
+    B, T = a.trials, env.steps
     rng = np.random.default_rng(0)
-    bits = rng.random((B, T, sum(loop.sizes))) < a.rate
+    bits = rng.random((B, T, sum(env.sizes))) < a.rate
     log = trial.StepLog(np.packbits(bits, axis=2), rng.normal(size=(B, T, 3)), np.zeros((B, T), bool),
                         np.full((B, T), -1, np.int32), np.zeros((B, T), bool), np.ones((B, T), bool))
-    trial.record(loop, log, 0, "usb")
+    trial.record(env, log, 0, "usb")
     t = time.perf_counter()
     for i in range(B):
-        trial.record(loop, log, i, "usb")
+        trial.record(env, log, i, "usb")
     serial = time.perf_counter() - t
     with ThreadPoolExecutor(a.threads) as pool:
         t = time.perf_counter()
-        list(pool.map(lambda i: trial.record(loop, log, i, "usb"), range(B)))
+        list(pool.map(lambda i: trial.record(env, log, i, "usb"), range(B)))
         pooled = time.perf_counter() - t
-    print(json.dumps({"bench": "records", "trials": B, "steps": T, "neurons": int(sum(loop.sizes)),
+    print(json.dumps({"bench": "records", "trials": B, "steps": T, "neurons": int(sum(env.sizes)),
                       "ms_per_trial_serial": round(serial / B * 1e3, 1), "threads": a.threads,
                       "ms_per_trial_pooled": round(pooled / B * 1e3, 1)}))
 

@@ -44,25 +44,25 @@ def main() -> None:
     dt = 0.02
     args = cmd.TrialsConfig(backend=a.backend, rig=a.rig, time_limit_s=a.steps * dt, overrides=cmd.Overrides.route(a.set))
     t = time.perf_counter()
-    loop, info = cmd.build_loop(args)
+    env, info = cmd.build_env(args)
     build_s = time.perf_counter() - t
     seeds = list(range(a.batch))
-    targets = [loop.pipe.classes[i % 4] for i in seeds]
-    res = {"backend": a.backend, "rig": info["rig"], "batch": a.batch, "steps": loop.steps,
+    targets = [env.pipe.classes[i % 4] for i in seeds]
+    res = {"backend": a.backend, "rig": info["rig"], "batch": a.batch, "steps": env.steps,
            "device": str(jax.devices()[0]), "unroll": a.unroll == "on",
            "cpu_count": os.cpu_count(), "build_s": round(build_s, 2)}
     if a.backend == "native":
         t = time.perf_counter()
-        trial.run_native(loop, seeds, targets)
+        trial.run_native(env, seeds, targets)
         first = time.perf_counter() - t
         t = time.perf_counter()
-        log = trial.run_native(loop, [s + 1000 for s in seeds], targets)
+        log = trial.run_native(env, [s + 1000 for s in seeds], targets)
         run_s = time.perf_counter() - t
         done = int(log.active.sum())
         res.update(compile_s=round(first - run_s, 2), run_s=round(run_s, 3), trial_steps=done,
                    trial_steps_per_s=round(done / run_s, 1), physics_steps_per_s=round(done * 10 / run_s, 1))
     else:
-        run = lambda ss: trial.run_mjx(loop, ss, targets, segment=a.segment)  # noqa: E731
+        run = lambda ss: trial.run_mjx(env, ss, targets, segment=a.segment)  # noqa: E731
         t = time.perf_counter()
         run(seeds)
         first = time.perf_counter() - t
@@ -70,18 +70,18 @@ def main() -> None:
         log = run([s + 1000 for s in seeds])
         run_s = time.perf_counter() - t
         last = int(np.flatnonzero(log.active.any(0)).max()) + 1
-        executed = min(loop.steps, -(-last // a.segment) * a.segment)  # segments run x segment length
+        executed = min(env.steps, -(-last // a.segment) * a.segment)  # segments run x segment length
         n = a.batch * executed
         res.update(compile_s=round(first - run_s, 2), run_s=round(run_s, 3), segment=a.segment,
                    steps_executed=executed, trial_steps=n, active_trial_steps=int(log.active.sum()),
                    trial_steps_per_s=round(n / run_s, 1), physics_steps_per_s=round(n * 10 / run_s, 1))
     if a.sweep:
         from neurojax.sweeps import store as sweep
-        energy = trial.make_energy_model(loop.pipe.net) if a.energy else None
-        items = cmd.make_items(a.sweep, "random", 0, loop.pipe.classes)
+        energy = trial.make_energy_model(env.pipe.net) if a.energy else None
+        items = cmd.make_items(a.sweep, "random", 0, env.pipe.classes)
         with tempfile.TemporaryDirectory() as d:
             t = time.perf_counter()
-            recs = sweep.run_sweep(cmd.chunk_runner(loop, energy), items, d, chunk_size=a.batch, resume=False,
+            recs = sweep.run_sweep(cmd.chunk_runner(env, energy), items, d, chunk_size=a.batch, resume=False,
                                    key_fields=("trial",), progress=False)
             res.update(sweep_trials=a.sweep, sweep_wall_s=round(time.perf_counter() - t, 2),
                        sweep_trial_steps=int(sum(r["steps"] for r in recs)), sweep_energy=bool(a.energy))

@@ -22,13 +22,13 @@ def main() -> None:
     ap.add_argument("--set", action="extend", nargs="+", default=[])
     a = ap.parse_args()
     args = cmd.TrialsConfig(backend="native", rig=a.rig, time_limit_s=a.time_limit, overrides=cmd.Overrides.route(a.set))
-    loop, _ = cmd.build_loop(args)
-    log = trial.run_native(loop, [a.seed], [a.target])
-    rec = trial.record(loop, log, 0, a.target)
+    env, _ = cmd.build_env(args)
+    log = trial.run_native(env, [a.seed], [a.target])
+    rec = trial.record(env, log, 0, a.target)
     n = rec["steps"]
-    sp = trial.unpack(loop, log.packed[0, :n])
+    sp = trial.unpack(env, log.packed[0, :n])
     print({k: rec[k] for k in ("visited", "classifications", "eb2_onset_step", "contact", "success", "offset_mm")})
-    act, sel = sp["actor"].reshape(n, -1), sp["selective"].reshape(n, *loop.labels.shape)
+    act, sel = sp["actor"].reshape(n, -1), sp["selective"].reshape(n, *env.labels.shape)
     print("step  tip (mm)  actor [-z,-y,+y,+x,-x]  peak centroid (row, col)")
     for t in range(0, n, 100):
         c = centroid(sel[t:t + 100])

@@ -281,15 +281,15 @@ def reset(arm: Arm, key) -> ArmState:
                     np.zeros((), bool), np.zeros((), bool))
 
 
-def step(arm: Arm, state: ArmState, actor_counts, key) -> tuple[ArmState, ArmObs]:
+def step(arm: Arm, state: ArmState, actor_counts, key, t) -> tuple[ArmState, ArmObs]:
     """Advance one control step: actor spike counts -> velocity -> servo ctrl -> n_substeps physics.
 
     Args: actor_counts: int[5] spikes of the actor neurons [-z, -y, +y, +x, -x] in this control
-    step; key: jax PRNG key (or numpy Generator, native only) for the vibration forces.
+    step; key: the trial's jax PRNG key of the vibration forces; t: the control step's index.
     Returns: new state and the observation. A trial whose physics went bad stays frozen with
     `bad` set; it never raises.
     """
-    forces = ctl.vibration_forces(key, arm.spec.n_substeps, arm.spec.ctrl.vibration_std)
+    forces = ctl.vibration_forces(arm.spec.ctrl, key, t, arm.spec.n_substeps, arm.spec.timestep)
     if arm.spec.backend == "mjx":
         return step_mjx(arm, state, jnp.asarray(actor_counts, jnp.int32), forces)
     return step_native(arm, state, np.asarray(actor_counts, np.int32), np.asarray(forces, float))

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurojax.engine.config import rng
+from neurojax.engine.config import choices, rng
 
 ACTOR_ORDER: tuple[str, ...] = ("-z", "-y", "+y", "+x", "-x")
 
@@ -39,10 +39,15 @@ class ControllerConfig:
     # target workspace: the end-effector target is kept in this box around the board centre (m)
     workspace_half_xy: float = dataclasses.field(default=0.15, metadata=rng(0.0, 2.0))
     target_z_min: float = dataclasses.field(default=-0.003, metadata=rng(-0.1, 1.0))  # tip target floor
-    # vibration: i.i.d. gaussian force on the camera mount, std (N) along world x and y, redrawn
-    # every substep; the arm is ~3.5x stiffer along y at home, hence the unequal stds (both give
-    # ~0.15 mm camera displacement std)
+    # vibration forces on the camera mount (docs/robot.md, "Vibration"): "white" = i.i.d. gaussian,
+    # std (N) along world x and y, redrawn every substep (the arm is ~3.5x stiffer along y at home,
+    # hence the unequal stds); "vibrator" = the paper's ~100 Hz bullet vibrator, a rotating-mass
+    # force of `vibrator_force` N (x, y amplitude) turning in the xy plane at `vibrator_hz`, with a
+    # random phase per trial
+    vibration: str = dataclasses.field(default="white", metadata=choices("white", "vibrator"))
     vibration_std: tuple[float, float] = dataclasses.field(default=(1.5, 4.0), metadata=rng(0.0, 1000.0))
+    vibrator_hz: float = dataclasses.field(default=100.0, metadata=rng(0.0, 250.0))
+    vibrator_force: tuple[float, float] = dataclasses.field(default=(0.0, 0.0), metadata=rng(0.0, 1e4))
     # EB2 CoS contact: |F_z| at the FT sensor above its free-space baseline, N
     contact_force: float = dataclasses.field(default=1.0, metadata=rng(0.0, 1000.0))
     # the strict success rule of trial records: plug centre within this distance (m) of the target's centre
@@ -126,17 +131,21 @@ def servo_ctrl(kp, kv, q_ref, qd_ref, bias, locked: int, q_locked):
     return q_ref + (kv * qd_ref + bias) / kp
 
 
-def vibration_forces(key, n_sub: int, std: tuple[float, float]):
-    """Random xy forces (N, world) on the camera mount for each substep: f32[n_sub, 3], z = 0.
+def vibration_forces(cfg: ControllerConfig, key, t, n_sub: int, dt: float):
+    """xy forces (N, world) on the camera mount for each physics substep of control step t: f32[n_sub, 3], z = 0.
 
-    `key` is a jax PRNG key (MJX and reproducible native runs) or a numpy Generator (fast native).
+    `key` is the trial's vibration key (jax PRNG key): "white" draws from `fold_in(key, t)`, the
+    "vibrator" takes its phase from `key` and turns at `vibrator_hz` through the substeps' times.
     """
-    if isinstance(key, np.random.Generator):
-        f = np.zeros((n_sub, 3))
-        f[:, :2] = key.normal(0.0, 1.0, size=(n_sub, 2)) * np.asarray(std)
-        return f
-    xy = jnp.asarray(std) * jax.random.normal(key, (n_sub, 2))
-    return jnp.concatenate([xy, jnp.zeros((n_sub, 1))], axis=1)
+    if cfg.vibration == "vibrator":
+        phase = 2 * jnp.pi * jax.random.uniform(key)
+        sub = jnp.asarray(t, jnp.int32) * n_sub + jnp.arange(n_sub, dtype=jnp.int32)
+        cycles = jnp.mod(sub.astype(jnp.float32) * jnp.float32(cfg.vibrator_hz * dt), 1.0)
+        w = 2 * jnp.pi * cycles + phase
+        xy = jnp.asarray(cfg.vibrator_force, jnp.float32) * jnp.stack([jnp.cos(w), jnp.sin(w)], axis=1)
+    else:
+        xy = jnp.asarray(cfg.vibration_std) * jax.random.normal(jax.random.fold_in(key, t), (n_sub, 2))
+    return jnp.concatenate([xy, jnp.zeros((n_sub, 1), xy.dtype)], axis=1)
 
 
 def contact_from_ft(force_world, baseline_world, threshold: float):

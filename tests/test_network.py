@@ -214,3 +214,27 @@ def test_readme_example_runs():
     batch = scope["trials"](jax.numpy.stack([scope["events"]] * 2))
     assert batch["field.s"].shape == (2, 100, 80, 80)
     assert (batch["field.s"][0] == trace["field.s"]).all()
+
+
+def test_network_is_a_pytree_with_its_spec_static():
+    """params and state are the leaves; a jitted function takes the network as an argument, compiles
+    once for it and again only for another build; `probe` swaps probes without rebuilding."""
+    import jax
+    net = build(NetworkSpec({"a": LIF(3, vth=1)}, (Connect("x", "a", OneToOne(weight=2)),), inputs={"x": (3,)},
+                            probes=("a.s",)))
+    assert len(jax.tree.leaves(net)) == len(jax.tree.leaves((net.params, net.state)))
+    f = jax.jit(lambda n, x: n.step(n.params, n.state, {"x": x})[0].t)
+    x = np.ones(3, bool)
+    f(net, x)
+    f(jax.tree.map(lambda a: a, net), x)
+    assert f._cache_size() == 1
+    doubled = jax.tree.map(lambda a: a, net)
+    assert jax.tree.structure(doubled) == jax.tree.structure(net)
+    other = net.probe(("a.v",))
+    assert other.params is net.params and other.spec.probes == ("a.v",)
+    s = net.state
+    for _ in range(2):
+        s, out = other.step(other.params, s, {"x": x})
+    assert set(out) == {"a.v"}
+    with pytest.raises(ValueError, match="probe 'a.w'"):
+        net.probe(("a.w",))

@@ -6,6 +6,8 @@ off the device-side summaries agree with `pipeline.timeline.timeline` on those s
 """
 from __future__ import annotations
 
+import dataclasses
+
 import argparse
 import json
 
@@ -98,7 +100,7 @@ def test_batched_point_equals_the_point_run_alone(batched):
     assert out["packed"].shape[:4] == (2, 1, 2, STEPS)
     cfg = hs.cfgs[2]
     p0 = build_pipeline(cfg)
-    alone = build_pipeline(cfg, probes=home.probes_for(p0.net.spec.populations))
+    alone = dataclasses.replace(p0, net=p0.net.probe(home.probes_for(p0.net.spec.populations)))
     ref = home.run_home(alone, jnp.asarray(hs.trials.events[0]), "hdmi")
     spikes = scan.unpack(pipes[1], out["packed"][1, 0, 1])
     for k, v in spikes.items():
@@ -158,10 +160,10 @@ def test_cli_home_scan_writes_table_plots_and_resumes(tmp_path, capsys):
 @pytest.mark.slow
 def test_robot_scan_tiny(tmp_path):
     """Robot mode plumbing: 2 points x 1 trial of 5 control steps on the CPU rig, too short to touch the board."""
-    from neurojax.experiments.trials import Overrides, TrialsConfig, build_loop
+    from neurojax.experiments.trials import Overrides, TrialsConfig, build_env
     keys, pts = scan.make_points(["inhibitor.to_selective=-20,-30"])
     run_chunk = scan.robot_chunk_runner(
-        keys, lambda o: build_loop(TrialsConfig(backend="native", rig="cpu", time_limit_s=0.1,
+        keys, lambda o: build_env(TrialsConfig(backend="native", rig="cpu", time_limit_s=0.1,
                                                 overrides=Overrides.route(o)))[0], [0], ["usb"])
     table = sweep.run_sweep(run_chunk, pts, tmp_path, chunk_size=2, resume=False, key_fields=("point",),
                             progress=False)

@@ -3,6 +3,7 @@ trials, batch invariance, the success rules. The search -> servo -> contact beha
 from __future__ import annotations
 
 import dataclasses
+from functools import partial
 
 import numpy as np
 import pytest
@@ -17,15 +18,15 @@ def _args(time_limit: float, sets: list[str]) -> cmd.TrialsConfig:
 
 
 @pytest.fixture(scope="module")
-def loop():
-    return cmd.build_loop(_args(0.2, []))[0]   # 10 control steps
+def env():
+    return cmd.build_env(_args(0.2, []))[0]   # 10 control steps
 
 
 def test_actor_spikes_drive_the_arm_to_contact():
     """Plumbing: with every actor neuron forced on (EB2 intention always on, vth 1) the +-x, +-y
-    commands cancel and -z remains, so inside the loop the arm descends until the FT contact ends it."""
+    commands cancel and -z remains, so inside the env the arm descends until the FT contact ends it."""
     sets = ["nsm.precondition_to_eb2=0", "nsm.eb2_intention.u0=0", "actor.from_eb2=100", "actor.neuron.vth=1", "controller.speed_z=0.05"]
-    lp, _ = cmd.build_loop(_args(3.0, sets))
+    lp, _ = cmd.build_env(_args(3.0, sets))
     log = trial.run_native(lp, [0, 1], ["usb", "hdmi"])
     for i, target in enumerate(["usb", "hdmi"]):
         n = int(log.active[i].sum())
@@ -42,29 +43,29 @@ def test_actor_spikes_drive_the_arm_to_contact():
         assert np.isfinite(rec["offset_mm"])
 
 
-def test_nan_trial_is_recorded_as_failure(loop, tmp_path):
+def test_nan_trial_is_recorded_as_failure(env, tmp_path):
     """A trial whose arm state turns NaN is frozen and recorded (bad, not success); the sweep goes on."""
     def poison(i, t, state):
         if i == 1 and t == 3:
             return dataclasses.replace(state, qpos=state.qpos * np.nan)
         return state
 
-    items = cmd.make_items(2, "usb", 0, loop.pipe.classes)
-    recs = sweep.run_sweep(cmd.chunk_runner(loop, perturb=poison), items, tmp_path, chunk_size=2, resume=False,
+    items = cmd.make_items(2, "usb", 0, env.pipe.classes)
+    recs = sweep.run_sweep(cmd.chunk_runner(env, perturb=poison), items, tmp_path, chunk_size=2, resume=False,
                            key_fields=("trial",), progress=False)
     assert [r["bad"] for r in recs] == [False, True]
     assert recs[1]["success"] is False and recs[1]["steps"] == 4
-    assert recs[0]["steps"] == loop.steps
+    assert recs[0]["steps"] == env.steps
     summary = cmd.summarize(recs)
     assert summary["n_trials"] == 2 and summary["servo_success_rate"]["value"] == 0.0
 
 
-def test_resume_after_interruption(loop, tmp_path):
+def test_resume_after_interruption(env, tmp_path):
     """Kill after the first chunk, resume: every trial recorded once, same records as one run."""
-    items = cmd.make_items(4, "random", 3, loop.pipe.classes)
-    full = sweep.run_sweep(cmd.chunk_runner(loop), items, tmp_path / "full", chunk_size=2, resume=False,
+    items = cmd.make_items(4, "random", 3, env.pipe.classes)
+    full = sweep.run_sweep(cmd.chunk_runner(env), items, tmp_path / "full", chunk_size=2, resume=False,
                            key_fields=("trial",), progress=False)
-    run_chunk, calls = cmd.chunk_runner(loop), []
+    run_chunk, calls = cmd.chunk_runner(env), []
 
     def dies_on_second(chunk):
         calls.append(len(chunk))
@@ -92,9 +93,9 @@ def test_items_and_overrides():
         cmd.Overrides(("actor.z_radius=3",), ("controller.speed_z=0.1",), ("camera.width=160",)))
 
 
-def _contact_log(loop, xy_m, socket: int, step: int = 3) -> trial.StepLog:
+def _contact_log(env, xy_m, socket: int, step: int = 3) -> trial.StepLog:
     """A one-trial StepLog with no spikes that touches the board at `xy_m` (world, m) at `step`."""
-    T, nbytes = loop.steps, (sum(loop.sizes) + 7) // 8
+    T, nbytes = env.steps, (sum(env.sizes) + 7) // 8
     tip = np.full((1, T, 3), np.nan)
     tip[0, step] = (xy_m[0], xy_m[1], 0.0)
     contact, sock, active = np.zeros((1, T), bool), np.full((1, T), -1, np.int32), np.zeros((1, T), bool)
@@ -102,14 +103,14 @@ def _contact_log(loop, xy_m, socket: int, step: int = 3) -> trial.StepLog:
     return trial.StepLog(np.zeros((1, T, nbytes), np.uint8), tip, contact, sock, np.zeros((1, T), bool), active)
 
 
-def test_three_success_rules_at_known_contact_points(loop):
+def test_three_success_rules_at_known_contact_points(env):
     """Contacts at known offsets from the usb socket pass the perimeter, outline and 4 mm rules or not."""
     from robot import controller, socketboard
-    rects = np.asarray(loop.arm.socket_rects, np.float64)
+    rects = np.asarray(env.arm.socket_rects, np.float64)
     usb = socketboard.SOCKETS.index("usb")
     centre = rects[usb, :2]
-    outline_half = np.ptp(socketboard.socket_outlines(loop.rig.scene)[usb], axis=0) / 2
-    radius = loop.arm.spec.ctrl.success_radius
+    outline_half = np.ptp(socketboard.socket_outlines(env.rig.scene)[usb], axis=0) / 2
+    radius = env.arm.spec.ctrl.success_radius
     assert radius == pytest.approx(0.004), "configs/robot.toml: controller.success_radius"
     assert outline_half[0] > radius + 1e-3, "the test needs a usb outline wider than the radius"
     cases = [((0.002, 0.002), (True, True, True)),                        # near the centre: every rule
@@ -118,14 +119,14 @@ def test_three_success_rules_at_known_contact_points(loop):
              ((0.0, -0.03), (False, False, False))]                       # off the board's sockets
     for (dx, dy), want in cases:
         xy = centre + (dx, dy)
-        sock = int(controller.socket_under(rects, xy, np.array(loop.arm.spec.plug_half_xy), loop.arm.spec.rim))
-        rec = trial.record(loop, _contact_log(loop, xy, sock), 0, "usb")
+        sock = int(controller.socket_under(rects, xy, np.array(env.arm.spec.plug_half_xy), env.arm.spec.rim))
+        rec = trial.record(env, _contact_log(env, xy, sock), 0, "usb")
         got = (rec["success"], rec["success_outline"], rec["success_4mm"])
         assert got == want, f"contact at {dx * 1e3:+.1f}, {dy * 1e3:+.1f} mm from the usb centre"
         assert rec["offset_mm"] == pytest.approx(np.hypot(dx, dy) * 1e3)
 
 
-def test_summary_has_every_rule_overall_and_per_target(tmp_path, loop):
+def test_summary_has_every_rule_overall_and_per_target(tmp_path, env):
     """Synthetic records: the three rules' rates and intervals, offset of the paper-rule successes, by target."""
     rows = [(True, True, True, 2.0), (True, True, False, 6.0), (True, False, False, 10.0), (False, False, False, 30.0)]
     recs = [{"trial": k, "seed": k, "target": ("usb", "hdmi")[k % 2], "success": s, "success_outline": o,
@@ -142,32 +143,32 @@ def test_summary_has_every_rule_overall_and_per_target(tmp_path, loop):
     assert s["by_target"]["hdmi"]["servo_success_rate_outline"]["value"] == 0.5
     text = cmd.format_table(s)
     assert "servo_success_rate_outline" in text and "offset_success_mm" in text
-    paths = cmd.plots(recs, loop, tmp_path)
+    paths = cmd.plots(recs, env, tmp_path)
     assert all(p.is_file() and p.read_bytes()[:4] == b"\x89PNG" for p in paths)
-    circles = cmd.success_circles(loop.arm)
-    assert np.allclose(circles[:, :2], np.asarray(loop.arm.socket_rects)[:, :2] * 1e3) and np.all(circles[:, 2] == 4.0)
+    circles = cmd.success_circles(env.arm)
+    assert np.allclose(circles[:, :2], np.asarray(env.arm.socket_rects)[:, :2] * 1e3) and np.all(circles[:, 2] == 4.0)
 
 
-def test_a_trial_does_not_depend_on_the_batch_it_runs_in(loop):
+def test_a_trial_does_not_depend_on_the_batch_it_runs_in(env):
     """Seed 0 alone and second in a batch of three: the same DVS state bit for bit from the first bin on,
     and the same step log. (Arrays baked into the compiled step as constants were simplified differently
     per batch size: 1-ulp differences in the rendered frame flipped DVS events ~150 steps later.)"""
     import jax
     import jax.numpy as jnp
     from robot import arm as rarm
-    ks = [trial._keys(s) for s in (1, 0, 2)]
+    ks = [trial.trial_keys(s) for s in (1, 0, 2)]
     obs = []
     for k in ks:
-        forces = np.asarray(trial._vib_batch(loop, k[3][None], jnp.int32(0)), float)[0]
-        obs.append(rarm.step_native(loop.arm, rarm.reset(loop.arm, k[0]), np.zeros(5, np.int32), forces)[1])
+        forces = np.asarray(trial.vibrations(env, k[3][None], jnp.int32(0)), float)[0]
+        obs.append(rarm.step_native(env.arm, rarm.reset(env.arm, k[0]), np.zeros(5, np.int32), forces)[1])
     args = [jnp.stack(x) for x in ([k[1] for k in ks], [k[4] for k in ks], [o.cam_pos for o in obs],
                                    [o.cam_mat for o in obs])]
-    init = trial._init_batch(loop)
+    init = partial(trial.init_sensors, env)
     three, one = init(*args), init(*[a[1:2] for a in args])
     for a, b in zip(jax.tree.leaves(three), jax.tree.leaves(one)):
         assert np.array_equal(np.asarray(a)[1], np.asarray(b)[0])
-    log3 = trial.run_native(loop, [1, 0, 2], ["hdmi", "usb", "ethernet"])
-    log1 = trial.run_native(loop, [0], ["usb"])
+    log3 = trial.run_native(env, [1, 0, 2], ["hdmi", "usb", "ethernet"])
+    log1 = trial.run_native(env, [0], ["usb"])
     for a, b in zip(log3, log1):
         assert np.array_equal(a[1], b[0], equal_nan=a.dtype.kind == "f")
 

@@ -24,6 +24,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "loihi": ("neurojax.cli.loihi", "Loihi 2 resource, partition, energy and latency estimate"),
     "camera": ("neurojax.cli.camera", "render the socketboard and DVS event frames at the home pose"),
     "trials": ("neurojax.cli.trials", "closed-loop robot trials (search, visual servoing to contact), summary and plots"),
+    "harvest": ("neurojax.cli.harvest", "closed-loop trials on development seeds recording the classifier's real input, labelled"),
     "scan": ("neurojax.cli.scan", "grid or random parameter scans over config keys, batched over points and trials"),
     "tune": ("neurojax.cli.tune", "evolution strategy over config keys on home-pose runs; tuned TOML and held-out check"),
     "report": ("neurojax.cli.report", "paper-comparison table of trial folders (three success rules, CIs, provenance); two: paired McNemar"),

@@ -17,6 +17,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n-test", type=int, default=None,
                    help="held-out samples, 4 per scene (default: the config's eval.n_test)")
     p.add_argument("--cache", type=Path, default=None, help="folder to memoise generated scenes in")
+    p.add_argument("--harvest", type=Path, nargs="+", default=None, metavar="DIR",
+                   help="score on the in-loop windows of `neurojax harvest` folders instead of generated scenes")
     p.add_argument("--overwrite", action="store_true", help="replace the outputs of an earlier run in --out")
 
 
@@ -80,8 +82,14 @@ def main(args) -> int:
     if weights.meta.get("bins") and weights.meta["bins"] != cfg.data.bins:
         print(f"note: weights were trained with {weights.meta['bins']} bins, evaluating with {cfg.data.bins}")
     t0 = time.time()
-    with Progress(len(train.eval_seeds(cfg)), "scenes", "eval-classifier: sensing") as bar:
-        x, y = train.make_test_data(cfg, on_chunk=bar.update)
+    if args.harvest:
+        from neurojax.experiments.classifier import harvest
+        x, y, _ = harvest.windows(harvest.load(args.harvest), cfg.data.bins)
+        if not len(x):
+            raise ValueError(f"{', '.join(map(str, args.harvest))}: no harvested windows of {cfg.data.bins} steps")
+    else:
+        with Progress(len(train.eval_seeds(cfg)), "scenes", "eval-classifier: sensing") as bar:
+            x, y = train.make_test_data(cfg, on_chunk=bar.update)
     t_data = time.time() - t0
     t0 = time.time()
     with Progress(len(x), "samples", "eval-classifier: fixed-point network") as bar:
@@ -114,14 +122,15 @@ def main(args) -> int:
         "winner_silent_fraction": float(np.mean(win == 0)),
         "ties_fraction": float(np.mean(np.sort(counts_fixed, 1)[:, -1] == np.sort(counts_fixed, 1)[:, -2])),
         "mean_counts_fixed": counts_fixed.mean(0).tolist(),
-        "held_out_seed": cfg.eval.seed, "weights": str(args.weights or deploy.DEFAULT_PATH),
+        "held_out": ({"harvest": [str(h) for h in args.harvest]} if args.harvest else {"seed": cfg.eval.seed}),
+        "weights": str(args.weights or deploy.DEFAULT_PATH),
         "weights_meta": {k2: v for k2, v in weights.meta.items() if k2 != "history"},
         "seconds": {"data": t_data, "fixed_network": t_fixed},
     }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     _confusion_png(args.out / "confusion.png", conf.tolist(), SOCKETS,
-                   f"held-out n={len(x)}, fixed acc {summary['accuracy_fixed']:.3f}")
+                   f"{'in-loop' if args.harvest else 'held-out'} n={len(x)}, fixed acc {summary['accuracy_fixed']:.3f}")
     print(f"accuracy fixed {summary['accuracy_fixed']:.4f}  float {summary['accuracy_float']:.4f}  "
           f"(n = {len(x)}); winner spikes {summary['winner_spikes_mean']:.1f} per {cfg.data.bins} bins")
     print(f"outputs in {args.out}: {', '.join(OUTPUTS)}")

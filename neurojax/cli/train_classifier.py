@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -17,6 +18,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n-train", type=int, default=None,
                    help="training samples, 4 per scene (default: the config's train.n_train)")
     p.add_argument("--cache", type=Path, default=None, help="folder to memoise generated scenes in")
+    p.add_argument("--harvest", type=Path, nargs="+", default=None, metavar="DIR",
+                   help="train on in-loop views from `neurojax harvest` folders (windows of data.bins steps) "
+                        "instead of generated scenes; the weights kept are the epoch best on the validation split")
+    p.add_argument("--val-fraction", type=float, default=0.2,
+                   help="with --harvest: the share of harvested trials (by seed) held out for choosing the epoch")
+    p.add_argument("--synthetic", type=int, default=0, metavar="N",
+                   help="with --harvest: mix in N generated samples (the config's scenes) with the harvested ones")
     p.add_argument("--out", type=Path, default=None,
                    help="weights .npz to write (default: classifier.npz in the working directory; the shipped "
                         "weights are never overwritten)")
@@ -41,15 +49,30 @@ def main(args) -> int:
     out = check_file(output_path(args.out), args.overwrite)
     print(f"weights will be written to {out}", flush=True)
     t0 = time.time()
-    with Progress(-(-cfg.train.n_train // 4), "scenes", "train-classifier: sensing") as bar:
-        x, y = train.make_train_data(cfg, on_chunk=bar.update)
+    x_val = y_val = None
+    if args.harvest:
+        x, y, x_val, y_val, note = harvested_data(cfg, args.harvest, args.val_fraction, args.synthetic)
+        print(note, flush=True)
+    else:
+        with Progress(-(-cfg.train.n_train // 4), "scenes", "train-classifier: sensing") as bar:
+            x, y = train.make_train_data(cfg, on_chunk=bar.update)
     t_data = time.time() - t0
-    print(f"generated {len(x)} training samples ({x.shape[1]} bins) in {t_data:.0f} s", flush=True)
+    print(f"{len(x)} training samples ({x.shape[1]} bins) in {t_data:.0f} s", flush=True)
     saved: list[int] = []
+    best = {"val_acc": -1.0, "epoch": 0}
     epochs = Progress(cfg.train.epochs, "epochs", "train-classifier: training")
 
     def save(params, hist):
+        if x_val is not None and len(x_val):
+            acc = float((train.predict_float(cfg, params, x_val).argmax(1) == y_val).mean())
+            hist[-1]["val_acc"] = acc
+            epochs.print(f"  validation accuracy {acc:.3f} on {len(x_val)} harvested windows")
+            if acc <= best["val_acc"]:
+                epochs.update()
+                return
+            best.update(val_acc=acc, epoch=len(hist))
         meta = _meta(cfg, sets, len(x), t_data, hist)
+        meta.update(harvest=[str(h) for h in args.harvest or []], best=best if x_val is not None else None)
         deploy.save(deploy.export(params, cfg.model, meta), out)
         saved.append(len(hist))
         epochs.update()
@@ -61,11 +84,33 @@ def main(args) -> int:
         kept = (f"epoch {saved[-1]} of {cfg.train.epochs} is saved in {out}" if saved
                 else "no epoch finished, nothing saved")
         raise KeyboardInterrupt(f"interrupted: {kept}") from None
+    if x_val is not None:
+        print(f"kept epoch {best['epoch']}: validation accuracy {best['val_acc']:.3f}")
     weights = deploy.load_weights(out)
     print(f"vth (per-layer scales): {list(weights.vth)}")
     print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB)")
     print(json.dumps({"train_acc_last_epoch": hist[-1]["train_acc"]}))
     return 0
+
+
+def harvested_data(cfg, folders, val_fraction: float, synthetic: int):
+    """Training and validation windows of harvested views (split by trial seed), plus generated samples."""
+    import numpy as np
+    from neurojax.experiments.classifier import harvest, train
+    if not 0.0 <= val_fraction < 1.0:
+        raise ValueError(f"--val-fraction {val_fraction}: allowed 0 <= f < 1")
+    x, y, seeds = harvest.windows(harvest.load(folders), cfg.data.bins)
+    if not len(x):
+        raise ValueError(f"{', '.join(map(str, folders))}: no harvested windows of {cfg.data.bins} steps")
+    val = harvest.split_by_seed(seeds, val_fraction)
+    note = (f"harvested windows: {int((~val).sum())} for training, {int(val.sum())} for validation "
+            f"(trial seeds {seeds.min()}..{seeds.max()})")
+    xt, yt = x[~val], y[~val]
+    if synthetic:
+        xs, ys = train.make_train_data(dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, n_train=synthetic)))
+        xt, yt = np.concatenate([xt, xs]), np.concatenate([yt, ys])
+        note += f"; {len(xs)} generated samples mixed in"
+    return xt, yt, x[val], y[val], note
 
 
 def output_path(out: Path | None) -> Path:

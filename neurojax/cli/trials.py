@@ -7,6 +7,13 @@ from pathlib import Path
 
 
 def add_arguments(p) -> None:
+    add_trial_arguments(p, Path("runs/trials"))
+    p.add_argument("--render", type=int, default=None, metavar="K", help="save trial K as a PNG strip")
+    p.add_argument("--no-energy", action="store_true", help="skip the Loihi 2 energy estimate (energy_mj = NaN)")
+
+
+def add_trial_arguments(p, out: Path) -> None:
+    """The flags that choose and build closed-loop trials (shared with `neurojax harvest`)."""
     p.add_argument("--n", type=int, default=8, help="number of trials")
     p.add_argument("--target", default="random", help="usb, ethernet, hdmi, displayport or random (per trial)")
     p.add_argument("--seed", type=int, default=0, help="trial k uses seed + k")
@@ -23,13 +30,11 @@ def add_arguments(p) -> None:
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
                    help="overrides, each to the config that has its section: scene/camera/tremor/dvs -> the rig, "
                         "backend/arm/tool/home/physics/controller -> configs/robot.toml, else the pipeline")
-    p.add_argument("--out", type=Path, default=Path("runs/trials"), help="output folder")
+    p.add_argument("--out", type=Path, default=out, help="output folder")
     p.add_argument("--resume", action="store_true", help="continue the sweep recorded in --out")
     p.add_argument("--allow-provenance-change", action="store_true",
                    help="with --resume: continue although the commit, a config or the classifier weights changed")
     p.add_argument("--chunk", type=int, default=8, help="trials per batch")
-    p.add_argument("--render", type=int, default=None, metavar="K", help="save trial K as a PNG strip")
-    p.add_argument("--no-energy", action="store_true", help="skip the Loihi 2 energy estimate (energy_mj = NaN)")
 
 
 def config_from_args(args):
@@ -43,24 +48,24 @@ def config_from_args(args):
 def main(args) -> int:
     from neurojax.experiments import closed_loop as trial
     from neurojax.experiments.seeds import seed_set
-    from neurojax.experiments.trials import (build_loop, chunk_runner, format_table, make_items, plots,
+    from neurojax.experiments.trials import (build_env, chunk_runner, format_table, make_items, plots,
                                              provenance, render_strip, summarize)
     from neurojax.sweeps import store as sweep
 
     cfg = config_from_args(args)
     prov = provenance(cfg, args.set)
     sweep.check_resumable(args.out, args.resume, prov, args.allow_provenance_change)   # before building anything
-    loop, info = build_loop(cfg)
-    items = make_items(args.n, args.target, args.seed, loop.pipe.classes)
-    energy = None if args.no_energy else trial.make_energy_model(loop.pipe.net)
+    env, info = build_env(cfg)
+    items = make_items(args.n, args.target, args.seed, env.pipe.classes)
+    energy = None if args.no_energy else trial.make_energy_model(env.pipe.net)
     meta = {"config": str(args.config), "robot_config": str(args.robot_config), "time_limit_s": args.time_limit,
-            "numerics": loop.pipe.net.spec.numerics, "energy": energy is not None, **info}
-    records = sweep.run_sweep(chunk_runner(loop, energy), items, args.out, chunk_size=args.chunk,
+            "numerics": env.pipe.net.spec.numerics, "energy": energy is not None, **info}
+    records = sweep.run_sweep(chunk_runner(env, energy), items, args.out, chunk_size=args.chunk,
                               resume=args.resume, key_fields=("trial",), meta=meta, provenance=prov,
                               allow_provenance_change=args.allow_provenance_change)
     summary = summarize(records)
     summary["seed_set"] = seed_set(it["seed"] for it in items)
-    summary["success_radius_mm"] = loop.arm.spec.ctrl.success_radius * 1e3
+    summary["success_radius_mm"] = env.arm.spec.ctrl.success_radius * 1e3
     summary["energy_note"] = ("Loihi 2 model estimate (neurojax.loihi.energy_per_trial) over the trial's "
                               "recorded spikes; trials over 400 steps are costed on every k-th step, scaled"
                               if energy is not None else "not computed (--no-energy)")
@@ -69,7 +74,7 @@ def main(args) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(format_table(summary))
-    written = plots(records, loop, args.out)
+    written = plots(records, env, args.out)
     if args.render is not None:
         written.append(render_strip(cfg, items, args.render, args.out / f"trial_{args.render}.png"))
     print("wrote " + ", ".join(str(p) for p in [args.out / "records.csv", args.out / "summary.json", *written]),

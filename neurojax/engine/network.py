@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
+from neurojax.engine import pytree
 from neurojax.engine.connections import Connection
 from neurojax.engine.neurons import float_lif, loihi_lif
 from neurojax.engine.neurons.spec import NeuronSpec, validate
@@ -59,9 +60,14 @@ class NetState(NamedTuple):
     inputs: dict[str, Array]     # input -> last step's input, delivered at this step
 
 
+@pytree.dataclass(data=("params", "state"))
 @dataclasses.dataclass(frozen=True, eq=False)
 class Network:
-    """A built network: the pure `step`, its initial params and state, and the bound spec."""
+    """A built network: the pure `step`, its initial params and state, and the bound spec.
+
+    A pytree: params and state are its leaves, the spec and bound connections its static part, so a
+    network passes through `jax.jit`, `vmap` and `lax.scan` as an ordinary argument.
+    """
 
     spec: NetworkSpec
     connections: dict[str, Connect]  # bound connections by name
@@ -70,6 +76,11 @@ class Network:
 
     def step(self, params: NetParams, state: NetState, inputs: dict[str, Array]) -> tuple[NetState, dict]:
         return _step(self, params, state, inputs)
+
+    def probe(self, probes: tuple[str, ...]) -> "Network":
+        """The same network with other probes ("population.var", var in s, u, v); nothing is rebuilt."""
+        _check_probes(self.spec, probes)
+        return dataclasses.replace(self, spec=dataclasses.replace(self.spec, probes=tuple(probes)))
 
     def shape(self, name: str) -> tuple[int, ...]:
         """Shape of a population or input."""
@@ -84,6 +95,14 @@ def _acc_dtype(spec: NetworkSpec):
 
 def _model(numerics: str):
     return loihi_lif if numerics == "fixed" else float_lif
+
+
+def _check_probes(spec: NetworkSpec, probes) -> None:
+    for probe in probes:
+        pop, _, var = probe.partition(".")
+        if pop not in spec.populations or var not in PROBE_VARS:
+            raise ValueError(f"probe {probe!r}: expected 'population.var' with a population among "
+                             f"{', '.join(spec.populations)} and var in {', '.join(PROBE_VARS)}")
 
 
 def build(spec: NetworkSpec) -> Network:
@@ -114,11 +133,7 @@ def build(spec: NetworkSpec) -> Network:
         conn = c.conn.bind(f"connection {name!r}", shapes[c.src], shapes[c.dst],
                            spec.numerics, spec.float_dtype)
         bound[name] = Connect(c.src, c.dst, conn, name)
-    for probe in spec.probes:
-        pop, _, var = probe.partition(".")
-        if pop not in spec.populations or var not in PROBE_VARS:
-            raise ValueError(f"probe {probe!r}: expected 'population.var' with a population among "
-                             f"{', '.join(spec.populations)} and var in {', '.join(PROBE_VARS)}")
+    _check_probes(spec, spec.probes)
     model = _model(spec.numerics)
     extra = () if spec.numerics == "fixed" else (spec.float_dtype,)
     params = NetParams({k: model.params(p, *extra) for k, p in spec.populations.items()},

@@ -1,6 +1,7 @@
 """Home-pose runs: the socketboard seen by the vibrating eye-in-hand DVS, fed through the pipeline."""
 from __future__ import annotations
 
+import dataclasses
 import json
 from functools import partial
 from pathlib import Path
@@ -193,8 +194,8 @@ def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None)
     from neurojax.paper.timeline import timeline
 
     rig = load_rig(cfg.run.scene)
-    pipe0 = build_pipeline(cfg)
-    pipe = build_pipeline(cfg, probes=probes_for(pipe0.net.spec.populations))
+    pipe = build_pipeline(cfg)
+    pipe = dataclasses.replace(pipe, net=pipe.net.probe(probes_for(pipe.net.spec.populations)))
     key = jax.random.PRNGKey(cfg.run.seed)
     events, out_ = sense_and_run(pipe, rig, key, cfg.run.steps, cfg.run.target, on_step)
     spikes = {k[:-2]: v for k, v in out_.items() if k.endswith(".s")}

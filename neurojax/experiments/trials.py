@@ -1,4 +1,4 @@
-"""Closed-loop trial runs: one typed config -> the Loop, trial items, the batched chunk runner, summary, figures."""
+"""Closed-loop trial runs: one typed config -> the Env, trial items, the batched chunk runner, summary, figures."""
 from __future__ import annotations
 
 import dataclasses
@@ -51,9 +51,9 @@ def pick_backend(name: str) -> str:
     return "mjx" if any(d.platform == "gpu" for d in jax.devices()) else "native"
 
 
-def build_loop(cfg: TrialsConfig):
-    """Host side: the configs, the arm, the pipeline and the Loop of a trials run, plus what was chosen."""
-    from neurojax.experiments import closed_loop as trial
+def build_env(cfg: TrialsConfig):
+    """Host side: the configs, the arm, the pipeline and the Env of a trials run, plus what was chosen."""
+    from neurojax.experiments.env import make_env, servo_point
     from neurojax.experiments.home_pose import RIGS, load_rig
     from neurojax.paper import build_pipeline, load_config
     from robot import arm as rarm
@@ -65,12 +65,12 @@ def build_loop(cfg: TrialsConfig):
     arm = rarm.make_arm(rcfg, rig)
     pcfg = load_config(cfg.pipeline_config, list(cfg.overrides.pipeline))
     if not any(s.split("=", 1)[0].strip() == "actor.z_centre" for s in cfg.overrides.pipeline):
-        r, c = trial.servo_point(arm, rig)
+        r, c = servo_point(arm, rig)
         pcfg = dataclasses.replace(pcfg, actor=dataclasses.replace(pcfg.actor, z_centre=(round(r, 2), round(c, 2))))
     if cfg.numerics:
         pcfg = dataclasses.replace(pcfg, run=dataclasses.replace(pcfg.run, numerics=cfg.numerics))
-    loop = trial.make_loop(arm, build_pipeline(pcfg), rig, cfg.time_limit_s)
-    return loop, {"backend": backend, "rig": rig_name, "pipeline_set": list(cfg.overrides.pipeline),
+    env = make_env(arm, build_pipeline(pcfg), rig, cfg.time_limit_s)
+    return env, {"backend": backend, "rig": rig_name, "pipeline_set": list(cfg.overrides.pipeline),
                   "robot_set": list(cfg.overrides.robot), "rig_set": list(cfg.overrides.rig),
                   "z_centre": list(pcfg.actor.z_centre)}
 
@@ -87,21 +87,21 @@ def make_items(n: int, target: str, seed: int, classes) -> list[dict]:
             for k in range(n)]
 
 
-def chunk_runner(loop, energy=None, perturb=None):
+def chunk_runner(env, energy=None, perturb=None):
     """run_chunk for `sweeps.store.run_sweep`: a list of items -> one record per item (one batch)."""
     from neurojax.experiments import closed_loop as trial
 
     def run_chunk(items):
         seeds, targets = [it["seed"] for it in items], [it["target"] for it in items]
         kw = {"perturb": perturb} if perturb is not None else {}
-        if loop.arm.spec.backend == "mjx":
+        if env.arm.spec.backend == "mjx":
             t0 = time.perf_counter()
             kw["progress"] = lambda t, total, ended: print(
                 f"  step {t}/{total}: {ended}/{len(items)} trials ended, {time.perf_counter() - t0:.1f} s",
                 flush=True)
-        log = trial.run_batch(loop, seeds, targets, **kw)
+        log = trial.run_batch(env, seeds, targets, **kw)
         with ThreadPoolExecutor(max(1, min(len(targets), os.cpu_count() or 1))) as pool:  # numpy frees the GIL
-            return list(pool.map(lambda it: trial.record(loop, log, *it, energy), enumerate(targets)))
+            return list(pool.map(lambda it: trial.record(env, log, *it, energy), enumerate(targets)))
     return run_chunk
 
 
@@ -172,16 +172,16 @@ def success_circles(arm):
     return np.column_stack([r[:, :2] * 1e3, np.full(len(r), arm.spec.ctrl.success_radius * 1e3)])
 
 
-def plots(records: list[dict], loop, out: Path) -> list[Path]:
+def plots(records: list[dict], env, out: Path) -> list[Path]:
     """contacts.png (the three success zones: perimeter dashed, painted outline, 4 mm circle),
     success_by_target.png and histograms.png of a trials folder."""
     from neurojax.experiments import record_plots as plots_sweep
     from robot import socketboard
-    outlines = socketboard.socket_outlines(loop.rig.scene) * 1e3
-    radius = loop.arm.spec.ctrl.success_radius * 1e3
+    outlines = socketboard.socket_outlines(env.rig.scene) * 1e3
+    radius = env.arm.spec.ctrl.success_radius * 1e3
     return [plots_sweep.contact_scatter(records, outlines, out / "contacts.png", labels=socketboard.SOCKETS,
-                                        zones=success_zones(loop.arm), zone_label="perimeter rule (paper)",
-                                        outline_label="outline rule", circles=success_circles(loop.arm),
+                                        zones=success_zones(env.arm), zone_label="perimeter rule (paper)",
+                                        outline_label="outline rule", circles=success_circles(env.arm),
                                         circle_label=f"{radius:g} mm rule"),
             plots_sweep.success_by_target(records, out / "success_by_target.png"),
             plots_sweep.histograms(records, ["offset_mm", "time_to_contact_s"], out / "histograms.png")]
@@ -213,7 +213,7 @@ def render_strip(cfg: TrialsConfig, items: list[dict], k: int, path: Path, frame
 
     if not 0 <= k < len(items):
         raise ValueError(f"--render {k}: trial index must be in 0..{len(items) - 1}")
-    loop, _ = build_loop(dataclasses.replace(cfg, backend="native"))
+    env, _ = build_env(dataclasses.replace(cfg, backend="native"))
     item = items[k]
     qs: dict[int, np.ndarray] = {}
 
@@ -221,15 +221,15 @@ def render_strip(cfg: TrialsConfig, items: list[dict], k: int, path: Path, frame
         qs[t] = np.asarray(state.qpos, float).copy()
         return state
 
-    log = trial.run_native(loop, [item["seed"]], [item["target"]], perturb=capture)
+    log = trial.run_native(env, [item["seed"]], [item["target"]], perturb=capture)
     n = int(log.active[0].sum())
-    spikes = trial.unpack(loop, log.packed[0, :n])
+    spikes = trial.unpack(env, log.packed[0, :n])
     steps = sorted({int(round(x)) for x in np.linspace(4, n - 1, min(frames, n))})
     tip = log.tip[0, :n] * 1e3
     fig = Figure(figsize=(2.2 * len(steps), 9.0), dpi=90)
     axes = fig.subplots(4, len(steps), squeeze=False)
-    outl = socketboard.socket_outlines(loop.rig.scene) * 1e3
-    bw, bh = loop.rig.scene.board.width_mm, loop.rig.scene.board.height_mm
+    outl = socketboard.socket_outlines(env.rig.scene) * 1e3
+    bw, bh = env.rig.scene.board.width_mm, env.rig.scene.board.height_mm
     for j, t in enumerate(steps):
         ax = axes[0, j]
         ax.plot([-bh / 2, bh / 2], [0, 0], color="0.4", lw=3)            # board edge-on (y-z side view)
@@ -237,7 +237,7 @@ def render_strip(cfg: TrialsConfig, items: list[dict], k: int, path: Path, frame
         ax.plot(tip[t, 1], tip[t, 2], "v", color="tab:red")
         ax.set_xlim(-bh / 2 - 10, bh / 2 + 10)
         ax.set_ylim(-5, 75)
-        ax.set_title(f"t = {(t + 1) * loop.arm.spec.control_dt:.2f} s", fontsize=8)
+        ax.set_title(f"t = {(t + 1) * env.arm.spec.control_dt:.2f} s", fontsize=8)
         ax.set_xlabel("y (mm)", fontsize=7)
         ax = axes[1, j]
         for poly in outl:
@@ -250,10 +250,10 @@ def render_strip(cfg: TrialsConfig, items: list[dict], k: int, path: Path, frame
         ax.set_xlim(-bw / 2 - 5, bw / 2 + 5)
         ax.set_ylim(-bh / 2 - 5, bh / 2 + 5)
         q = qs.get(t, qs[max(qs)])
-        kin = rarm.forward_kinematics(loop.arm, q)
+        kin = rarm.forward_kinematics(env.arm, q)
         pose = camera.Pose(jnp.asarray(kin.cam_pos, jnp.float32),
                            jnp.asarray(kin.cam_mat, jnp.float32))
-        axes[2, j].imshow(np.asarray(camera.render(loop.board, loop.cam, pose)), cmap="gray")
+        axes[2, j].imshow(np.asarray(camera.render(env.board, env.cam, pose)), cmap="gray")
         lo = max(0, t - 4)
         axes[3, j].imshow(spikes["input"][lo:t + 1].sum(0) + 0, cmap="magma")
         sel = spikes["selective"][lo:t + 1].sum(0)
@@ -264,7 +264,7 @@ def render_strip(cfg: TrialsConfig, items: list[dict], k: int, path: Path, frame
     for r, name in enumerate(["robot: side (z vs y, mm)", "robot: top (tip path)", "camera view",
                               "events (+ selective DNF, cyan)"]):
         axes[r, 0].set_ylabel(name, fontsize=7)
-    rec = trial.record(loop, log, 0, item["target"])
+    rec = trial.record(env, log, 0, item["target"])
     fig.suptitle(f"trial {k}: target {item['target']}, seed {item['seed']}, success {rec['success']}, "
                  f"visited {rec['visited']}, contact {rec['contact_socket'] or '-'}", fontsize=9)
     fig.tight_layout()

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from neurojax.engine import config as nconfig
+from neurojax.engine import pytree
 from neurojax.paper.actor import DIRECTIONS, actor
 from neurojax.paper.circuits import circuits
 from neurojax.paper.component import Component, merge
@@ -21,9 +22,10 @@ from neurojax.paper.servo_tracking import tracking
 INPUTS = ("events", "user", "contact")
 
 
+@pytree.dataclass(data=("net",))
 @dataclasses.dataclass(frozen=True, eq=False)
 class Pipeline:
-    """The built pipeline network and the names a caller needs."""
+    """The built pipeline network and the names a caller needs (a pytree: the network is its leaves)."""
 
     net: Network
     cfg: PipelineConfig

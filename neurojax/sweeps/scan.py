@@ -14,8 +14,9 @@ Home mode (`scan_home`): pipeline runs at the home pose; the events of each tria
 once and shared by every point and target. Only per-step summaries leave the device (selective
 spikes per socket quadrant, read-out, NSM nodes, actor, spike counts per population; packed spikes
 at sampled steps for the Loihi energy estimate), and `home_metrics` turns them into the row's
-metrics. Robot mode (`robot_chunk_runner`): closed-loop trials through `neurojax.experiments.closed_loop.run_batch`, one
-point at a time (its runner binds the params into the compiled step). docs/scan.md.
+metrics. Robot mode (`robot_chunk_runner`): closed-loop trials through `neurojax.experiments.closed_loop.run_envs`;
+on MJX a chunk's points of one structure (`closed_loop.structure_key`) are stacked environments
+vmapped over points x trials, on the native backend they run one after another. docs/scan.md.
 """
 from __future__ import annotations
 
@@ -35,6 +36,7 @@ import numpy as np
 
 from robot.world import RIG_SECTIONS, ROBOT_SECTIONS
 from neurojax.engine import sharding
+from neurojax.engine.pytree import program_key
 from neurojax.engine.network import pack_spikes, unpack_spikes
 from neurojax.paper.timeline import NSM_NODES
 
@@ -143,23 +145,14 @@ def point_overrides(point: dict, keys: Sequence[str]) -> list[str]:
 
 # ------------------------------------------------------------------------------------ structure
 def structure_key(net) -> str:
-    """A digest of everything static in `net`'s compiled step: params and state tree structure,
-    shapes and dtypes, and the jaxpr of one step (taps of convolutions, weight exponents, ...).
+    """A digest of everything static in `net`'s compiled step (`engine.pytree.program_key` of one
+    step: params and state structure, shapes and dtypes, taps of convolutions, weight exponents, ...).
 
     Two networks with equal keys run the same compiled program: one's `step` with the other's
     params gives the other's results.
     """
     inputs = {k: jnp.zeros(v, bool) for k, v in net.spec.inputs.items()}
-    closed = jax.make_jaxpr(net.step)(net.params, net.state, inputs)
-    h = hashlib.sha256()
-    for tree in (net.params, net.state):
-        h.update(str(jax.tree.structure(tree)).encode())
-        h.update(str([(a.shape, str(a.dtype)) for a in jax.tree.leaves(tree)]).encode())
-    h.update(str(closed.jaxpr).encode())
-    for c in closed.consts:
-        a = np.asarray(c)
-        h.update(f"{a.shape}{a.dtype}".encode() + a.tobytes())
-    return h.hexdigest()[:16]
+    return program_key(net.step, net.params, net.state, inputs)
 
 
 def _stack(trees):
@@ -430,10 +423,11 @@ def unpack(pipe, packed: np.ndarray) -> dict[str, np.ndarray]:
 
 
 # ------------------------------------------------------------------------------------ robot mode
-def robot_chunk_runner(keys: Sequence[str], build_loop: Callable[[list[str]], Any], seeds: Sequence[int],
+def robot_chunk_runner(keys: Sequence[str], build_env: Callable[[list[str]], Any], seeds: Sequence[int],
                        targets: Sequence[str], energy: bool = False, timing: Timing | None = None) -> Callable:
-    """run_chunk for robot scans: each point's Loop (`build_loop(overrides)`) runs every trial
-    (seeds x targets) in one `neurojax.experiments.closed_loop.run_batch` call; the row holds `experiments.trials.summarize`'s
+    """run_chunk for robot scans: each point's Env (`build_env(overrides)`) runs every trial
+    (seeds x targets); on MJX the chunk's points of one structure run as one vmapped program
+    (`neurojax.experiments.closed_loop.run_envs`); the row holds `experiments.trials.summarize`'s
     success rates under the three rules, classification accuracy, offsets and time (values; 95 % intervals
     as lists), and `by_target`: target -> rule -> success rate."""
     from neurojax.experiments.trials import summarize
@@ -443,16 +437,16 @@ def robot_chunk_runner(keys: Sequence[str], build_loop: Callable[[list[str]], An
     tr_targets = [g for _ in seeds for g in targets]
 
     def run_chunk(items):
+        envs = [build_env(point_overrides(it, keys)) for it in items]
+        t0 = time.monotonic()
+        logs = rtrial.run_envs(envs, tr_seeds, tr_targets)
+        if timing is not None:
+            timing.run_s += time.monotonic() - t0
+            timing.point_trials += len(tr_seeds) * len(envs)
         rows = []
-        for it in items:
-            loop = build_loop(point_overrides(it, keys))
-            em = rtrial.make_energy_model(loop.pipe.net) if energy else None
-            t0 = time.monotonic()
-            log = rtrial.run_batch(loop, tr_seeds, tr_targets)
-            if timing is not None:
-                timing.run_s += time.monotonic() - t0
-                timing.point_trials += len(tr_seeds)
-            recs = [{"seed": sd, "target": g, **rtrial.record(loop, log, i, g, em)}
+        for env, log in zip(envs, logs):
+            em = rtrial.make_energy_model(env.pipe.net) if energy else None
+            recs = [{"seed": sd, "target": g, **rtrial.record(env, log, i, g, em)}
                     for i, (sd, g) in enumerate(zip(tr_seeds, tr_targets))]
             s = summarize(recs)
             row = {"trials": len(recs)}

@@ -150,25 +150,15 @@ def standalone_spec(weights: Weights | str | Path | None = None, probes=("cls_ou
                        probes=tuple(probes), numerics="fixed")
 
 
-@lru_cache(maxsize=8)
-def _compiled(model: ModelConfig, probes: tuple):
-    """One jitted, vmapped runner per network structure; weights and thresholds are its params."""
-    holder = {}
-
-    def one(params, ev):  # ev bool[T', 1600]
-        net = holder["net"]
-        return run(net, params, net.state, {"events": ev})[1]
-
-    return holder, jax.jit(jax.vmap(one, in_axes=(None, 0)))
+@jax.jit
+def _run_batch(net, events):
+    """The classifier network on a batch of inputs [B, T', 1600] (one compile per built network)."""
+    return jax.vmap(lambda ev: run(net, net.params, net.state, {"events": ev})[1])(events)
 
 
 @lru_cache(maxsize=4)
 def _built(path_key: str | None, probes: tuple):
-    wt = load_weights(path_key)
-    net = build(standalone_spec(wt, probes))
-    holder, f = _compiled(wt.model, probes)
-    holder.setdefault("net", net)  # same structure for every weight set of this model config
-    return net, f
+    return build(standalone_spec(load_weights(path_key), probes))
 
 
 def run_fixed(events: np.ndarray, path: str | Path | None = None, probes=("cls_out.s",)) -> dict:
@@ -176,8 +166,8 @@ def run_fixed(events: np.ndarray, path: str | Path | None = None, probes=("cls_o
     ev = np.asarray(events, bool)
     B, T = ev.shape[:2]
     ev = np.concatenate([ev.reshape(B, T, -1), np.zeros((B, LATENCY, ev[0, 0].size), bool)], 1)
-    net, f = _built(str(path) if path else None, tuple(probes))
-    return {k: np.asarray(v) for k, v in f(net.params, jnp.asarray(ev)).items()}
+    net = _built(str(path) if path else None, tuple(probes))
+    return {k: np.asarray(v) for k, v in _run_batch(net, jnp.asarray(ev)).items()}
 
 
 def classify_batch(events: np.ndarray, path: str | Path | None = None, batch: int = 32):

@@ -20,10 +20,10 @@ def measure(rig: str, steps: int, seeds: list[int], sets: list[str]) -> dict:
     cfg = cmd.TrialsConfig(backend="native", rig=rig, time_limit_s=steps * 0.02, overrides=cmd.Overrides.route(sets))
     env = cmd.build_env(cfg)[0]
     log = trial.run_native(env, seeds, ["usb"] * len(seeds))
-    events = [trial.unpack(env, log.packed[i, :int(log.active[i].sum())])["input"].sum(axis=(1, 2)) for i in range(len(seeds))]
-    ev = np.stack(events)[:, 5:]  # after the DVS settles
+    n = int(log.active.sum(1).min())
+    ev = np.stack([trial.unpack(env, log.packed[i, :n])["input"].sum(axis=(1, 2)) for i in range(len(seeds))])[:, 5:]
     return {"set": sets, "events_per_step": float(ev.mean()), "events_per_step_std_over_trials": float(ev.mean(1).std()),
-            "tip_xy_std_mm": float(np.nanstd(log.tip[:, 5:, :2], axis=1).mean() * 1e3)}
+            "steps": n, "ended_early": int((log.active.sum(1) < env.steps).sum()), "tip_xy_std_mm": float(np.nanstd(log.tip[:, 5:n, :2], axis=1).mean() * 1e3)}
 
 
 def main():
@@ -33,11 +33,12 @@ def main():
     ap.add_argument("--trials", type=int, default=4)
     ap.add_argument("--seed", type=int, default=500)
     ap.add_argument("--forces", default="20,40,80", help="vibrator force amplitudes (N) to try")
+    ap.add_argument("--hz", type=float, default=100.0, help="vibrator frequency")
     a = ap.parse_args()
     seeds = list(range(a.seed, a.seed + a.trials))
     rows = [measure(a.rig, a.steps, seeds, [])]
     for f in (float(x) for x in a.forces.split(",")):
-        rows.append(measure(a.rig, a.steps, seeds, ['controller.vibration="vibrator"', f"controller.vibrator_force=[{f}, {f}]",
+        rows.append(measure(a.rig, a.steps, seeds, ['controller.vibration="vibrator"', f"controller.vibrator_force=[{f}, {f}]", f"controller.vibrator_hz={a.hz}",
                                                     "tremor.amplitude_mm=0"]))
     for r in rows:
         print(json.dumps(r))

@@ -281,11 +281,12 @@ def reset(arm: Arm, key) -> ArmState:
                     np.zeros((), bool), np.zeros((), bool))
 
 
-def step(arm: Arm, state: ArmState, actor_counts, key, t) -> tuple[ArmState, ArmObs]:
+def step(arm: Arm, state: ArmState, actor_counts, key, t=0) -> tuple[ArmState, ArmObs]:
     """Advance one control step: actor spike counts -> velocity -> servo ctrl -> n_substeps physics.
 
     Args: actor_counts: int[5] spikes of the actor neurons [-z, -y, +y, +x, -x] in this control
-    step; key: the trial's jax PRNG key of the vibration forces; t: the control step's index.
+    step; key: the trial's jax PRNG key of the vibration forces (or a numpy Generator: white forces
+    drawn on the host, native only); t: the control step's index.
     Returns: new state and the observation. A trial whose physics went bad stays frozen with
     `bad` set; it never raises.
     """

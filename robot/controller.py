@@ -47,7 +47,7 @@ class ControllerConfig:
     vibration: str = dataclasses.field(default="white", metadata=choices("white", "vibrator"))
     vibration_std: tuple[float, float] = dataclasses.field(default=(1.5, 4.0), metadata=rng(0.0, 1000.0))
     vibrator_hz: float = dataclasses.field(default=100.0, metadata=rng(0.0, 250.0))
-    vibrator_force: tuple[float, float] = dataclasses.field(default=(0.0, 0.0), metadata=rng(0.0, 1e4))
+    vibrator_force: tuple[float, float] = dataclasses.field(default=(165.0, 165.0), metadata=rng(0.0, 1e4))
     # EB2 CoS contact: |F_z| at the FT sensor above its free-space baseline, N
     contact_force: float = dataclasses.field(default=1.0, metadata=rng(0.0, 1000.0))
     # the strict success rule of trial records: plug centre within this distance (m) of the target's centre
@@ -136,7 +136,14 @@ def vibration_forces(cfg: ControllerConfig, key, t, n_sub: int, dt: float):
 
     `key` is the trial's vibration key (jax PRNG key): "white" draws from `fold_in(key, t)`, the
     "vibrator" takes its phase from `key` and turns at `vibrator_hz` through the substeps' times.
+    A numpy Generator instead of a key draws white forces on the host (fast native loops).
     """
+    if isinstance(key, np.random.Generator):
+        if cfg.vibration != "white":
+            raise ValueError(f"controller.vibration = {cfg.vibration!r} needs a jax PRNG key, not a numpy Generator")
+        f = np.zeros((n_sub, 3))
+        f[:, :2] = key.normal(0.0, 1.0, size=(n_sub, 2)) * np.asarray(cfg.vibration_std)
+        return f
     if cfg.vibration == "vibrator":
         phase = 2 * jnp.pi * jax.random.uniform(key)
         sub = jnp.asarray(t, jnp.int32) * n_sub + jnp.arange(n_sub, dtype=jnp.int32)

@@ -1,7 +1,7 @@
-"""Closed-loop behaviour on the CPU rig: four trials on fixed development seeds search, classify, servo and
+"""Closed-env behaviour on the CPU rig: four trials on fixed development seeds search, classify, servo and
 touch the board in the NSM's order, and their statistics stay inside a stated band.
 
-The band is wide on purpose (4 trials): it fails when the loop stops reaching the board or the state
+The band is wide on purpose (4 trials): it fails when the env stops reaching the board or the state
 machine's order breaks, not on one trial's luck. Seeds 0..3 are the first items of `neurojax trials --seed 0`.
 """
 import pytest
@@ -13,9 +13,9 @@ STEP_S = 0.02
 
 @pytest.fixture(scope="module")
 def records():
-    loop, _ = T.build_loop(T.TrialsConfig(backend="native", rig="cpu", time_limit_s=30.0))
-    items = T.make_items(4, "random", 0, loop.pipe.classes)
-    return T.chunk_runner(loop)(items)
+    env, _ = T.build_env(T.TrialsConfig(backend="native", rig="cpu", time_limit_s=30.0))
+    items = T.make_items(4, "random", 0, env.pipe.classes)
+    return T.chunk_runner(env)(items)
 
 
 def test_trials_reach_the_board(records):

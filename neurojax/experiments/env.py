@@ -136,9 +136,10 @@ def vibration(env: Env, k_vib, t):
 def poses(env: Env, cam_pos, cam_mat, k_tremor, t) -> camera.Pose:
     """DVS sub-sample poses of control step t from its physics-substep camera poses.
 
-    Adds the camera's own vibration on its flexible mount (`[tremor]` of the rig, the same 100 Hz
-    model as the home-pose runs; `tremor.amplitude_mm = 0` turns it off): the arm's vibration forces
-    move the camera only ~0.05 mm within a 20 ms bin, too slow to make edge events by themselves.
+    With the default white vibration forces it adds the camera's own vibration on its mount (`[tremor]`
+    of the rig, the same 100 Hz model as the home-pose runs): white forces move the camera only
+    ~0.05 mm within a 20 ms bin, too slow to make edge events by themselves. With
+    `controller.vibration = "vibrator"` the physics shakes the camera and no tremor is added.
     NaN poses (a bad trial, frozen anyway) are replaced by the home pose so nothing turns NaN.
     """
     idx = np.array(env.sub_idx)
@@ -146,6 +147,8 @@ def poses(env: Env, cam_pos, cam_mat, k_tremor, t) -> camera.Pose:
     ok = jnp.isfinite(pos).all() & jnp.isfinite(rot).all()
     hp, hr = (jnp.asarray(a, jnp.float32) for a in env.home_cam)
     pos, rot = jnp.where(ok, pos, hp), jnp.where(ok, rot, hr)
+    if env.arm.spec.ctrl.vibration == "vibrator":
+        return camera.Pose(pos, rot)
     tr = camera.make_tremor(env.rig.tremor, k_tremor)
     times = t * env.arm.spec.control_dt + jnp.asarray(idx, jnp.float32) * env.arm.spec.timestep
     w = 2 * math.pi * tr.freq * times[:, None] + tr.phase

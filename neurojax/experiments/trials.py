@@ -72,7 +72,15 @@ def build_env(cfg: TrialsConfig):
     env = make_env(arm, build_pipeline(pcfg), rig, cfg.time_limit_s)
     return env, {"backend": backend, "rig": rig_name, "pipeline_set": list(cfg.overrides.pipeline),
                   "robot_set": list(cfg.overrides.robot), "rig_set": list(cfg.overrides.rig),
-                  "z_centre": list(pcfg.actor.z_centre)}
+                  "z_centre": list(pcfg.actor.z_centre), "vibration": vibration_label(arm.spec.ctrl, rig.tremor)}
+
+
+def vibration_label(ctrl, tremor) -> str:
+    """What shakes the camera in a run (meta.json "vibration"): the physics' force model and the rig's tremor."""
+    forces = (f"vibrator {ctrl.vibrator_force[0]:g}/{ctrl.vibrator_force[1]:g} N at {ctrl.vibrator_hz:g} Hz"
+              if ctrl.vibration == "vibrator" else f"white forces {ctrl.vibration_std[0]:g}/{ctrl.vibration_std[1]:g} N")
+    with_tremor = ctrl.vibration == "white" and tremor.amplitude_mm
+    return forces + (f" + tremor {tremor.amplitude_mm:g} mm at {tremor.freq_hz:g} Hz" if with_tremor else "")
 
 
 def make_items(n: int, target: str, seed: int, classes) -> list[dict]:

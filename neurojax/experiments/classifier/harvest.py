@@ -6,7 +6,7 @@ is labelled with the socket under the peak: the peak's centroid (at least `peak_
 spikes) is compared with the four socket centres projected into the image at that step's camera
 pose (the tip's position plus the mount offset; the controller holds the home orientation), and
 the nearest socket within `max_px` field pixels is the label (else -1). A harvest folder holds one
-compressed part per trial (`parts/trial_NNNNNN.npz`, the steps with a label and a gated spike) and
+compressed part per trial (`parts/trial_NNNNNN.npz`, the steps with a label) and
 the records of the sweep store (`records.csv`, `meta.json`), so a harvest resumes like `trials`.
 
 Part arrays (docs/classifier.md, "In-loop data"): gated uint8[n, 200] (np.packbits of the 40x40
@@ -71,13 +71,13 @@ def peak_labels(env, selective: np.ndarray, tip: np.ndarray, peak_min: int, max_
 
 
 def trial_views(env, log, i: int, peak_min: int, max_px: float = 8.0) -> dict[str, np.ndarray]:
-    """The labelled steps of trial i of a StepLog with at least one gated spike (arrays of a part)."""
+    """The labelled steps of trial i of a StepLog (arrays of a part; a step's gated field may be empty)."""
     from neurojax.experiments.closed_loop import unpack
     n = int(log.active[i].sum())
     spikes = unpack(env, log.packed[i, :n])
     gated = spikes[GATED].reshape(n, -1)
     label = peak_labels(env, spikes["selective"], log.tip[i, :n], peak_min, max_px)
-    keep = np.flatnonzero((label >= 0) & gated.any(axis=1))
+    keep = np.flatnonzero(label >= 0)
     return {"gated": np.packbits(gated[keep], axis=-1), "label": label[keep], "step": (keep + 1).astype(np.int32),
             "tip": log.tip[i, keep].astype(np.float32)}
 

@@ -8,8 +8,10 @@ folded into the program) and keys the compilation on its static part.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 
 import jax
+import numpy as np
 
 
 class Static:
@@ -62,9 +64,6 @@ def program_key(fn, *args) -> str:
     Arguments with equal keys run the same program: one's compiled `fn` with the other's leaves
     gives the other's results, so such arguments can share a compilation or be stacked and vmapped.
     """
-    import hashlib
-
-    import numpy as np
     closed = jax.make_jaxpr(fn)(*args)
     h = hashlib.sha256()
     for leaf, path in ((a, jax.tree_util.keystr(p)) for p, a in jax.tree_util.tree_flatten_with_path(args)[0]):

@@ -20,6 +20,7 @@ import json
 from pathlib import Path
 from typing import NamedTuple, Sequence
 
+import jax
 import numpy as np
 
 from robot import arm as rarm
@@ -52,21 +53,22 @@ def peak_labels(env, selective: np.ndarray, tip: np.ndarray, peak_min: int, max_
     pts = np.concatenate([centres, np.zeros((len(centres), 1))], axis=1).astype(np.float32)
     cam = env.rig.camera
     scale = np.array([W / cam.width, H / cam.height])
-    n = selective.reshape(T, -1).sum(1)
-    r, c = np.mgrid[0:H, 0:W] + 0.5
-    out = np.full(T, -1, np.int8)
+    sel = selective.reshape(T, -1).astype(np.float64)
+    n = sel.sum(1)
+    r, c = (np.mgrid[0:H, 0:W] + 0.5).reshape(2, -1)
     prev = np.vstack([home.tip_pos[None], tip[:-1]]) if T else tip
-    for t in np.flatnonzero(n >= peak_min):
-        if not np.isfinite(prev[t]).all():
-            continue
-        s = selective[t].astype(np.float64)
-        cy, cx = (s * r).sum() / n[t], (s * c).sum() / n[t]
-        pose = camera.Pose(np.asarray(prev[t] + offset, np.float32), rot)
-        uv = np.asarray(camera.project(env.cam, pose, pts)) * scale        # field px (x, y)
-        d = np.hypot(uv[:, 0] - cx, uv[:, 1] - cy)
-        k = int(np.argmin(d))
-        if d[k] <= max_px:
-            out[t] = k
+    ok = (n >= peak_min) & np.isfinite(prev).all(axis=1)
+    out = np.full(T, -1, np.int8)
+    if not ok.any():
+        return out
+    idx = np.flatnonzero(ok)
+    cy, cx = (sel[idx] @ r) / n[idx], (sel[idx] @ c) / n[idx]
+    pos = np.asarray(prev[idx] + offset, np.float32)
+    uv = np.asarray(jax.vmap(lambda p: camera.project(env.cam, camera.Pose(p, rot), pts))(pos)) * scale  # field px
+    d = np.hypot(uv[..., 0] - cx[:, None], uv[..., 1] - cy[:, None])
+    k = np.argmin(d, axis=1)
+    near = d[np.arange(len(idx)), k] <= max_px
+    out[idx[near]] = k[near]
     return out
 
 

@@ -20,6 +20,8 @@ def main(args) -> int:
     from neurojax.cli.trials import config_from_args
     from neurojax.sweeps import store as sweep
 
+    if not args.max_px > 0:
+        raise ValueError(f"--max-px {args.max_px}: allowed > 0 (field pixels)")
     check_development_seeds(range(args.seed, args.seed + max(args.n, 1)), "harvest")
     cfg = config_from_args(args)
     prov = provenance(cfg, args.set)

@@ -61,3 +61,26 @@ def test_the_chunked_run_equals_one_compiled_call():
     ref = home.run_home(pipe, ref_events, "ethernet")
     assert done == [10, 20, 23] and np.array_equal(events, ref_events)
     assert out.keys() == ref.keys() and all(np.array_equal(out[k], ref[k]) for k in ref)
+
+
+def test_home_env_is_a_pure_reset_step_over_a_pytree():
+    """`HomeEnv` enters jit and vmap as an argument: a batch of keys gives each key's own events,
+    events come from the board (a blank board senses nothing after the start-up noise settles)."""
+    import dataclasses
+
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from neurojax.experiments import home_pose as home
+
+    rig = home.load_rig("rig_cpu.toml")
+    env = home.make_home_env(rig)
+    keys = jax.random.split(jax.random.PRNGKey(5), 2)
+    go = jax.jit(lambda e, k: home.rollout(e, home.reset(e, k), 12)[1])
+    batch = np.asarray(jax.vmap(go, in_axes=(None, 0))(env, keys))
+    alone = [np.asarray(go(env, k)) for k in keys]
+    assert batch.shape == (2, 12, 80, 80) and all(np.array_equal(batch[i], alone[i]) for i in range(2))
+    assert not np.array_equal(batch[0], batch[1]) and batch.sum() > 0
+    blank = dataclasses.replace(env, board=jax.tree.map(jnp.zeros_like, env.board))
+    assert np.asarray(go(blank, keys[0]))[6:].sum() < batch[0][6:].sum() / 10

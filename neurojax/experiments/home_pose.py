@@ -1,23 +1,30 @@
-"""Home-pose runs: the socketboard seen by the vibrating eye-in-hand DVS, fed through the pipeline."""
+"""Home-pose runs: the socketboard seen by the vibrating eye-in-hand DVS, fed through the pipeline.
+
+`HomeEnv` is the world with the arm held at its home pose: `reset(env, key) -> HomeState` and
+`step(env, state) -> (state, events)` are pure, like the closed-loop `Env`
+(neurojax/experiments/env.py), but open loop: the actor drives nothing, so a seed's events are the
+same for every network. A home run senses with the env and runs the pipeline on its events; scans
+and `neurojax reproduce` sense once and run many networks on the same events.
+"""
 from __future__ import annotations
 
 import dataclasses
 import json
 from functools import partial
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from neurojax.engine import config as nconfig
-from robot import dvs
+from neurojax.engine import pytree
 from neurojax.engine.network import run
 from neurojax.paper.actor import DIRECTIONS
 from neurojax.paper.timeline import events as timeline_events, first_spike_table
 from neurojax.paper.wiring import Pipeline
-from robot import camera, event_camera, socketboard
+from robot import camera, dvs, event_camera, socketboard
 
 FIELDS = ("input", "selective", "memory", "gated")
 
@@ -33,47 +40,66 @@ def load_rig(name_or_path: str, overrides=()) -> camera.RigConfig:
     return camera.load_rig(path, overrides)
 
 
-def home_event_stream(rig: camera.RigConfig):
-    """Pure functions (start, advance) that sense the home pose in pieces.
+@pytree.dataclass(data=("board", "cam", "dvs_params", "home"))
+@dataclasses.dataclass(frozen=True, eq=False)
+class HomeEnv:
+    """The arm held at its home pose, its camera vibrating (a pytree: arrays are leaves, configs static)."""
+    rig: camera.RigConfig
+    board: socketboard.Board
+    cam: camera.Camera
+    dvs_params: dvs.DVSParams
+    home: camera.Pose
+    kernel: str                  # DVS bin implementation, resolved from camera.kernel
 
-    start(key) -> carry; advance(carry, bins f32[n]) -> (carry, bool[n, 80, 80]) senses the bins
-    `bins` (consecutive step indices from where the carry left off). Pieces joined equal one
-    `make_home_events` call, so a run can report progress between compiled calls.
-    """
-    board = socketboard.make_board(rig.scene)
+
+class HomeState(NamedTuple):
+    """One home-pose run's sensor state."""
+    sensor: dvs.DVSState
+    tremor: camera.Tremor
+    k_bins: jax.Array    # PRNG key of the bins' noise
+    t: jax.Array         # f32 bins sensed so far
+
+
+def make_home_env(rig: camera.RigConfig) -> HomeEnv:
+    """Build a `HomeEnv` (host side)."""
     cam = camera.make_camera(rig.camera)
-    params = dvs.make_params(rig.dvs, cam.height, cam.width)
-    home = camera.home_pose(rig)
-    bin_s, n_sub = rig.dvs.bin_ms * 1e-3, rig.dvs.n_sub
-    kernel = event_camera.resolve_kernel(rig.camera.kernel)
+    return HomeEnv(rig, socketboard.make_board(rig.scene), cam, dvs.make_params(rig.dvs, cam.height, cam.width),
+                   camera.home_pose(rig), event_camera.resolve_kernel(rig.camera.kernel))
 
-    def start(key: jax.Array):
-        k_tremor, k_init, k_bins = jax.random.split(key, 3)
-        tremor = camera.make_tremor(rig.tremor, k_tremor)
-        pose0 = jax.tree.map(lambda a: a[0], camera.tremor_poses(home, tremor, jnp.zeros(1)))
-        return dvs.init(k_init, params, camera.render(board, cam, pose0)), tremor, k_bins
 
-    def advance(carry, bins: jax.Array):
-        state, tremor, k_bins = carry
+def reset(env: HomeEnv, key: jax.Array) -> HomeState:
+    """A run from its key: the camera's tremor phases and the sensor looking at the first pose."""
+    k_tremor, k_init, k_bins = jax.random.split(key, 3)
+    tremor = camera.make_tremor(env.rig.tremor, k_tremor)
+    pose0 = jax.tree.map(lambda a: a[0], camera.tremor_poses(env.home, tremor, jnp.zeros(1)))
+    return HomeState(dvs.init(k_init, env.dvs_params, camera.render(env.board, env.cam, pose0)), tremor, k_bins,
+                     jnp.float32(0.0))
 
-        def body(s, b):
-            poses = camera.tremor_poses(home, tremor, camera.bin_times(b * bin_s, n_sub, bin_s))
-            s, _, spikes = event_camera.frame_bin(board, cam, params, s, jax.random.fold_in(k_bins, b), poses,
-                                                  kernel=kernel, unroll=rig.dvs.unroll)
-            return s, spikes
 
-        state, spikes = jax.lax.scan(body, state, bins)
-        return (state, tremor, k_bins), spikes
+def step(env: HomeEnv, state: HomeState) -> tuple[HomeState, jax.Array]:
+    """Sense one 20 ms bin (pure): the new state and the input spikes bool[80, 80].
 
-    return start, advance
+    Nothing of the spikes feeds the next step (open loop), so they come beside the state.
+    """
+    bin_s, b = env.rig.dvs.bin_ms * 1e-3, state.t
+    poses = camera.tremor_poses(env.home, state.tremor, camera.bin_times(b * bin_s, env.rig.dvs.n_sub, bin_s))
+    sensor, _, events = event_camera.frame_bin(env.board, env.cam, env.dvs_params, state.sensor,
+                                               jax.random.fold_in(state.k_bins, b), poses, kernel=env.kernel,
+                                               unroll=env.rig.dvs.unroll)
+    return state._replace(sensor=sensor, t=b + 1), events
+
+
+def rollout(env: HomeEnv, state: HomeState, steps: int) -> tuple[HomeState, jax.Array]:
+    """`steps` steps from `state`: the final state and the spikes bool[steps, 80, 80]."""
+    return jax.lax.scan(lambda s, _: step(env, s), state, None, length=steps)
 
 
 def make_home_events(rig: camera.RigConfig):
     """A pure function (key, steps) -> bool[steps, 80, 80] of input spikes at the home pose."""
-    start, advance = home_event_stream(rig)
+    env = make_home_env(rig)
 
     def events(key: jax.Array, steps: int) -> jax.Array:
-        return advance(start(key), jnp.arange(steps, dtype=jnp.float32))[1]
+        return rollout(env, reset(env, key), steps)[1]
 
     return events
 
@@ -125,15 +151,17 @@ def sense_and_run(pipe: Pipeline, rig: camera.RigConfig, key: jax.Array, steps: 
     chunk runs past `steps` and is cut). `on_step(done)` is called after each chunk.
     """
     n = chunk_steps(steps)
-    start, advance = home_event_stream(rig)
-    sense, step = jax.jit(advance), _run(pipe)
+    env = make_home_env(rig)
+    # The env is bound, not passed: its arrays compile in as constants, as in `make_home_events`, so
+    # the events equal the scans' bit for bit (XLA folds constants, which can round differently).
+    sense, think = jax.jit(partial(rollout, env), static_argnums=1), _run(pipe)
     inputs = {"user": jnp.broadcast_to(jnp.asarray(pipe.user_input(target)), (n, len(pipe.classes))),
               "contact": jnp.zeros((n, 1), bool)}
-    carry, state = jax.jit(start)(key), pipe.net.state
+    sensor, state = jax.jit(partial(reset, env))(key), pipe.net.state
     events, outs = [], []
     for b0 in range(0, steps, n):
-        carry, ev = sense(carry, jnp.arange(b0, b0 + n, dtype=jnp.float32))
-        state, out = step(pipe.net.params, state, {**inputs, "events": ev})
+        sensor, ev = sense(sensor, n)
+        state, out = think(pipe.net.params, state, {**inputs, "events": ev})
         events.append(np.asarray(ev))
         outs.append({k: np.asarray(v) for k, v in out.items()})
         if on_step is not None:

@@ -1,10 +1,14 @@
 """Shared test fixtures; tests marked `gpu` run only where a GPU is present or NEUROJAX_MJX_TESTS=1."""
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
 
 GOLDEN = Path(__file__).parent / "golden"
+# commands run in-process keep compiled programs in a folder of this test session, not the user's cache
+os.environ["NEUROJAX_CACHE_DIR"] = tempfile.mkdtemp(prefix="neurojax-test-cache-")
+os.environ.pop("JAX_COMPILATION_CACHE_DIR", None)
 
 
 @pytest.fixture

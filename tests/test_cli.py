@@ -255,3 +255,18 @@ def test_intervals_stay_in_the_quantity_range_and_need_three_values():
     assert all(math.isnan(v) for cell in two.values() for v in cell["ci95"]) and two["offset"]["n"] == 2
     signed = stats.summarize([{"x": v} for v in (-3.0, 1.0, 2.0)], {"x": "x"})["x"]
     assert signed["ci95"][0] < -3.0  # a signed quantity keeps the t interval
+
+
+def test_compiled_programs_are_kept_on_disk_unless_no_cache(tmp_path):
+    """The compilation cache: a run writes its compiled programs into the cache folder; --no-cache writes none."""
+    import os
+    import subprocess
+    import sys
+
+    cache = tmp_path / "cache"
+    env = {**os.environ, "NEUROJAX_CACHE_DIR": str(cache)}
+    cmd = [sys.executable, "-m", "neurojax", "run", "--steps", "10", "--set", "run.scene=rig_cpu.toml"]
+    subprocess.run(cmd + ["--out", str(tmp_path / "a"), "--no-cache"], env=env, check=True, capture_output=True)
+    assert not cache.exists() or not any(cache.glob("jit_*"))
+    subprocess.run(cmd + ["--out", str(tmp_path / "b")], env=env, check=True, capture_output=True)
+    assert any(p.name.startswith("jit_run") for p in cache.iterdir())

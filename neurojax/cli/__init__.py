@@ -4,6 +4,7 @@ Errors end in one line on stderr: a ValueError or FileNotFoundError (bad argumen
 exits 2, any other OSError (a file-system failure during the work) 1. Ctrl-C or SIGTERM exits 130
 with one line: the KeyboardInterrupt's message if a command gives one (e.g. `raise
 KeyboardInterrupt("interrupted: 3 of 8 recorded in DIR; rerun with --resume")`), else "interrupted".
+Compiled programs are kept on disk between runs (`cache.py`) unless `--no-cache` is given.
 """
 from __future__ import annotations
 
@@ -52,6 +53,8 @@ def _parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_, description=help_, formatter_class=_Formatter)
         p.set_defaults(_module=module)
         importlib.import_module(module).add_arguments(p)
+        p.add_argument("--no-cache", action="store_true",
+                       help="do not keep compiled programs on disk (the compilation cache: README, Speed)")
     return parser
 
 
@@ -86,6 +89,9 @@ def _sigterm_interrupts():
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     name = f"neurojax {args.command}"
+    if not args.no_cache:
+        from neurojax.cli import cache
+        cache.enable()
     try:
         with _sigterm_interrupts():
             return int(importlib.import_module(args._module).main(args) or 0)

@@ -27,6 +27,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "harvest": ("neurojax.cli.harvest", "closed-loop trials on development seeds recording the classifier's real input, labelled"),
     "scan": ("neurojax.cli.scan", "grid or random parameter scans over config keys, batched over points and trials"),
     "tune": ("neurojax.cli.tune", "evolution strategy over config keys on home-pose runs; tuned TOML and held-out check"),
+    "export-nir": ("neurojax.cli.export_nir", "write the classifier or the pipeline as a NIR graph with Loihi metadata"),
+    "import-nir": ("neurojax.cli.import_nir", "run a NIR graph and check it step by step against the shipped classifier"),
     "report": ("neurojax.cli.report", "paper-comparison table of trial folders (three success rules, CIs, provenance); two: paired McNemar"),
 }
 

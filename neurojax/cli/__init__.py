@@ -29,6 +29,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "tune": ("neurojax.cli.tune", "evolution strategy over config keys on home-pose runs; tuned TOML and held-out check"),
     "export-nir": ("neurojax.cli.export_nir", "write the classifier or the pipeline as a NIR graph with Loihi metadata"),
     "import-nir": ("neurojax.cli.import_nir", "run a NIR graph and check it step by step against the shipped classifier"),
+    "export-lava": ("neurojax.cli.export_lava", "write the classifier as lava-dl netx HDF5 and the pipeline as a Lava script"),
     "report": ("neurojax.cli.report", "paper-comparison table of trial folders (three success rules, CIs, provenance); two: paired McNemar"),
 }
 

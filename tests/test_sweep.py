@@ -287,3 +287,24 @@ def test_contact_scatter_draws_circles(tmp_path):
     path = plots_sweep.contact_scatter(recs, square, tmp_path / "c.png", zones=square, zone_label="perimeter",
                                        outline_label="outline", circles=[[0.0, 0.0, 4.0]], circle_label="4 mm")
     assert _png(path)
+
+
+def test_records_read_as_a_dataframe_and_written_as_parquet(tmp_path):
+    """Records as a pandas DataFrame keep the CSV's columns and decoded types; Parquet reads back the same
+    values (list cells as JSON text)."""
+    import json
+
+    import pandas as pd
+
+    recs = [{"trial": 0, "target": "usb", "success": True, "offset_mm": 2.5, "visited": ["usb", "hdmi"]},
+            {"trial": 1, "target": "hdmi", "success": False, "offset_mm": None, "visited": []}]
+    sweep.append_records(tmp_path / sweep.RECORDS, recs)
+    frame = sweep.records_frame(tmp_path)
+    assert list(frame.columns) == ["trial", "target", "success", "offset_mm", "visited"]
+    assert frame["trial"].tolist() == [0, 1] and frame["success"].tolist() == [True, False]
+    assert frame["offset_mm"].iloc[0] == 2.5 and pd.isna(frame["offset_mm"].iloc[1])
+    assert frame["visited"].tolist() == [["usb", "hdmi"], []]
+    back = pd.read_parquet(sweep.write_parquet(tmp_path))
+    assert (tmp_path / "records.parquet").is_file() and back["target"].tolist() == ["usb", "hdmi"]
+    assert [json.loads(v) for v in back["visited"]] == [["usb", "hdmi"], []]
+    assert back["success"].tolist() == [True, False] and back["trial"].tolist() == [0, 1]

@@ -153,6 +153,35 @@ def read_records(path: str | Path) -> list[dict]:
     return [{h: (None if c == "" else d(c)) for h, d, c in zip(header, decoders, r)} for r in rows]
 
 
+def _pandas():
+    try:
+        import pandas
+    except ImportError:
+        raise ValueError('records as a DataFrame or Parquet need pandas and pyarrow: pip install "neurojax[tables]"') from None
+    return pandas
+
+
+def records_frame(path: str | Path):
+    """A records CSV (or its sweep folder) as a pandas DataFrame, cells decoded as `read_records` does."""
+    pd = _pandas()
+    path = Path(path)
+    path = path / RECORDS if path.is_dir() else path
+    return pd.DataFrame.from_records(read_records(path), columns=_read_header(path))
+
+
+def write_parquet(path: str | Path) -> Path:
+    """Write `records.parquet` beside a records CSV; list and dict cells are stored as JSON text."""
+    path = Path(path)
+    path = path / RECORDS if path.is_dir() else path
+    frame = records_frame(path)
+    for col in frame.columns:
+        if frame[col].map(lambda v: isinstance(v, (list, dict))).any():
+            frame[col] = frame[col].map(lambda v: None if v is None else json.dumps(v))
+    out = path.with_suffix(".parquet")
+    frame.to_parquet(out, index=False)
+    return out
+
+
 def read_records_count(path: str | Path) -> int:
     """Number of data rows in a records CSV (0 when it is missing, empty or header-only)."""
     return len(_read_rows(Path(path))[1])

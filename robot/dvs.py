@@ -123,12 +123,21 @@ def _substep(refractory_s: jax.Array, leak_rate_hz: jax.Array, s: DVSState, log_
 
 def _finish(params: DVSParams, key: jax.Array, counts: jax.Array) -> tuple[jax.Array, jax.Array]:
     """Add one bin's shot noise to `counts` and pool them into binary input spikes bool[out, out]."""
-    k_shot, k_spike = jax.random.split(key)
+    k_shot, _ = jax.random.split(key)
     p_shot = 1.0 - jnp.exp(-params.shot_rate_hz * params.bin_s)
     counts = counts + (jax.random.uniform(k_shot, counts.shape) < p_shot).astype(jnp.int32)
+    return counts, encode(params, key, counts)
+
+
+def encode(params: DVSParams, key: jax.Array, counts: jax.Array) -> jax.Array:
+    """Pool one bin's events int32[H, W] and rate-code them into input spikes bool[out, out].
+
+    `key` is the bin's key (the one `_finish` gets), so recorded counts give the simulated bin's spikes.
+    """
+    _, k_spike = jax.random.split(key)
     pooled = params.pool_rows @ counts.astype(jnp.float32) @ params.pool_cols.T
     p_spike = jnp.clip(pooled / params.spike_saturation, 0.0, 1.0)
-    return counts, jax.random.uniform(k_spike, pooled.shape) < p_spike
+    return jax.random.uniform(k_spike, pooled.shape) < p_spike
 
 
 def step(params: DVSParams, state: DVSState, key: jax.Array,

@@ -8,18 +8,20 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"neurojax.engine": 0, "robot": 1, "neurojax.loihi": 1, "neurojax.paper": 2, "neurojax.experiments": 3,
-          "neurojax.sweeps": 4, "neurojax.cli": 5}
+LAYERS = {"neurojax.engine": 0, "robot": 1, "neurojax.loihi": 1, "neurojax.paper": 2, "neurojax.bridges": 3,
+          "neurojax.experiments": 3, "neurojax.sweeps": 4, "neurojax.cli": 5}
 # what each layer may import besides itself
 ALLOWED = {
     "neurojax.engine": set(),
     "robot": {"neurojax.engine"},
     "neurojax.loihi": {"neurojax.engine"},
     "neurojax.paper": {"neurojax.engine", "neurojax.loihi"},
-    "neurojax.experiments": {"neurojax.engine", "neurojax.loihi", "neurojax.paper", "robot"},
-    "neurojax.sweeps": {"neurojax.engine", "neurojax.loihi", "neurojax.paper", "robot", "neurojax.experiments"},
+    "neurojax.bridges": {"neurojax.engine", "neurojax.loihi", "neurojax.paper", "robot"},
+    "neurojax.experiments": {"neurojax.engine", "neurojax.loihi", "neurojax.paper", "robot", "neurojax.bridges"},
+    "neurojax.sweeps": {"neurojax.engine", "neurojax.loihi", "neurojax.paper", "robot", "neurojax.experiments",
+                        "neurojax.bridges"},
     "neurojax.cli": {"neurojax.engine", "neurojax.loihi", "neurojax.paper", "robot", "neurojax.experiments",
-                     "neurojax.sweeps"},
+                     "neurojax.sweeps", "neurojax.bridges"},
     "neurojax": {"neurojax.engine"},  # the package root re-exports the engine's API
 }
 

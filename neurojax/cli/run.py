@@ -17,6 +17,18 @@ def add_arguments(p) -> None:
                    help="time steps of 20 ms to simulate (default: the config's run.steps)")
     p.add_argument("--numerics", choices=["fixed", "float"], default=None,
                    help="Loihi fixed point or Lava's floating-point model (default: the config's run.numerics)")
+    p.add_argument("--events", type=Path, default=None, metavar="FILE",
+                   help="recorded events instead of the simulated camera: .aedat4, .raw (EVT2/EVT3), .dat or "
+                        ".csv (t,x,y,p; t in microseconds), binned into the rig's 20 ms steps (needs neurojax[events]); "
+                        "--seed then seeds only the input rate code")
+    p.add_argument("--events-region", type=int, nargs=4, default=None, metavar=("X0", "Y0", "W", "H"),
+                   help="sensor pixels pooled to 80x80 (default: the whole sensor)")
+    p.add_argument("--events-start", type=int, default=None, metavar="US",
+                   help="time of step 0 in the file's microseconds (default: the first event's time)")
+    p.add_argument("--events-polarity", choices=["both", "on", "off"], default="both",
+                   help="which events count: both summed (as the simulated DVS), on or off")
+    p.add_argument("--events-sensor", type=int, nargs=2, default=None, metavar=("W", "H"),
+                   help="sensor size: checked against the file's own; needed for a CSV file")
     p.add_argument("--out", type=Path, default=Path("runs/home"), help="output folder")
     p.add_argument("--overwrite", action="store_true", help="replace the outputs of an earlier run in --out")
 
@@ -35,8 +47,22 @@ def main(args) -> int:
     if cfg.run.steps < 1:
         raise ValueError(f"--steps must be at least 1, got {cfg.run.steps}")
     check_dir(args.out, home.OUTPUTS, args.overwrite)
+    events = {} if args.events is None else {"event_file": (args.events, _event_options(args))}
     with Progress(cfg.run.steps, "steps", "run") as bar:
-        result = home.run_and_report(cfg, args.out, on_step=bar.set)
+        result = home.run_and_report(cfg, args.out, on_step=bar.set, **events)
     provenance.write(args.out / "summary.json", provenance.home_run(cfg, args.config, args.set))
     print(result["text"])
     return 0
+
+
+def _event_options(args):
+    """The --events-* flags as `EventFileOptions`; a ValueError if faery, which reads the file, is missing."""
+    from neurojax.bridges import event_files
+
+    try:
+        event_files.load_faery()
+    except ImportError as err:
+        raise ValueError(f"--events {args.events}: {err}") from None
+    return event_files.EventFileOptions(
+        region=None if args.events_region is None else tuple(args.events_region), start_us=args.events_start,
+        polarity=args.events_polarity, sensor=None if args.events_sensor is None else tuple(args.events_sensor))

@@ -13,6 +13,7 @@ import numpy as np
 
 from neurojax.engine import config as nconfig
 from robot import dvs
+from neurojax.bridges import event_files
 from neurojax.engine.network import run
 from neurojax.paper.actor import DIRECTIONS
 from neurojax.paper.timeline import events as timeline_events, first_spike_table
@@ -33,12 +34,16 @@ def load_rig(name_or_path: str, overrides=()) -> camera.RigConfig:
     return camera.load_rig(path, overrides)
 
 
-def home_event_stream(rig: camera.RigConfig):
-    """Pure functions (start, advance) that sense the home pose in pieces.
+def run_keys(key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """A home-pose run's keys from its seed key: tremor phases, sensor state, the bins (noise, rate code)."""
+    k_tremor, k_init, k_bins = jax.random.split(key, 3)
+    return k_tremor, k_init, k_bins
 
-    start(key) -> carry; advance(carry, bins f32[n]) -> (carry, bool[n, 80, 80]) senses the bins
-    `bins` (consecutive step indices from where the carry left off). Pieces joined equal one
-    `make_home_events` call, so a run can report progress between compiled calls.
+
+def home_bins(rig: camera.RigConfig):
+    """Pure functions (start, advance) like `home_event_stream` whose advance also gives the sensor's events.
+
+    advance(carry, bins f32[n]) -> (carry, (int32[n, H, W] events per pixel, bool[n, 80, 80] spikes)).
     """
     board = socketboard.make_board(rig.scene)
     cam = camera.make_camera(rig.camera)
@@ -48,7 +53,7 @@ def home_event_stream(rig: camera.RigConfig):
     kernel = event_camera.resolve_kernel(rig.camera.kernel)
 
     def start(key: jax.Array):
-        k_tremor, k_init, k_bins = jax.random.split(key, 3)
+        k_tremor, k_init, k_bins = run_keys(key)
         tremor = camera.make_tremor(rig.tremor, k_tremor)
         pose0 = jax.tree.map(lambda a: a[0], camera.tremor_poses(home, tremor, jnp.zeros(1)))
         return dvs.init(k_init, params, camera.render(board, cam, pose0)), tremor, k_bins
@@ -58,14 +63,40 @@ def home_event_stream(rig: camera.RigConfig):
 
         def body(s, b):
             poses = camera.tremor_poses(home, tremor, camera.bin_times(b * bin_s, n_sub, bin_s))
-            s, _, spikes = event_camera.frame_bin(board, cam, params, s, jax.random.fold_in(k_bins, b), poses,
-                                                  kernel=kernel, unroll=rig.dvs.unroll)
-            return s, spikes
+            s, counts, spikes = event_camera.frame_bin(board, cam, params, s, jax.random.fold_in(k_bins, b), poses,
+                                                       kernel=kernel, unroll=rig.dvs.unroll)
+            return s, (counts, spikes)
 
-        state, spikes = jax.lax.scan(body, state, bins)
-        return (state, tremor, k_bins), spikes
+        state, out = jax.lax.scan(body, state, bins)
+        return (state, tremor, k_bins), out
 
     return start, advance
+
+
+def home_event_stream(rig: camera.RigConfig):
+    """Pure functions (start, advance) that sense the home pose in pieces.
+
+    start(key) -> carry; advance(carry, bins f32[n]) -> (carry, bool[n, 80, 80]) senses the bins
+    `bins` (consecutive step indices from where the carry left off). Pieces joined equal one
+    `make_home_events` call, so a run can report progress between compiled calls.
+    """
+    start, advance_bins = home_bins(rig)
+
+    def advance(carry, bins: jax.Array):
+        carry, (_, spikes) = advance_bins(carry, bins)
+        return carry, spikes
+
+    return start, advance
+
+
+def recorded_event_stream(rig: camera.RigConfig, binned: event_files.Binned):
+    """(start, advance) as `home_event_stream`, giving a recording's spikes: the seed key seeds the rate code.
+
+    Host functions (the file is binned on the host, each piece encoded by one compiled call). With the
+    events `neurojax camera` writes for a seed, the same seed gives the simulated stream's spikes.
+    """
+    start_file, advance = event_files.file_stream(binned, rig.dvs)
+    return (lambda key: start_file(run_keys(key)[2])), advance
 
 
 def make_home_events(rig: camera.RigConfig):
@@ -117,19 +148,24 @@ def chunk_steps(steps: int, updates: int = 20, least: int = 10) -> int:
 
 
 def sense_and_run(pipe: Pipeline, rig: camera.RigConfig, key: jax.Array, steps: int, target: str,
-                  on_step: Callable[[int], None] | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+                  on_step: Callable[[int], None] | None = None,
+                  recording: event_files.Binned | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Sense `steps` bins at the home pose and run `pipe` on them, a chunk of steps per compiled call.
 
     Returns (events bool[steps, 80, 80], probes as `run_home`): the same arrays as
     `make_home_events` then `run_home` (each step depends only on the steps before it; the last
-    chunk runs past `steps` and is cut). `on_step(done)` is called after each chunk.
+    chunk runs past `steps` and is cut). `on_step(done)` is called after each chunk. With a
+    `recording` (`event_files.load_binned`) its events are the input instead of the simulated camera.
     """
     n = chunk_steps(steps)
-    start, advance = home_event_stream(rig)
-    sense, step = jax.jit(advance), _run(pipe)
+    if recording is None:
+        start, sense = (jax.jit(f) for f in home_event_stream(rig))
+    else:
+        start, sense = recorded_event_stream(rig, recording)
+    step = _run(pipe)
     inputs = {"user": jnp.broadcast_to(jnp.asarray(pipe.user_input(target)), (n, len(pipe.classes))),
               "contact": jnp.zeros((n, 1), bool)}
-    carry, state = jax.jit(start)(key), pipe.net.state
+    carry, state = start(key), pipe.net.state
     events, outs = [], []
     for b0 in range(0, steps, n):
         carry, ev = sense(carry, jnp.arange(b0, b0 + n, dtype=jnp.float32))
@@ -184,20 +220,23 @@ def report_text(tl: dict, target: str, out: Path) -> str:
     return describe(tl, target) + f"\noutputs in {out}: {', '.join(OUTPUTS)}"
 
 
-def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None) -> dict:
+def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None,
+                   event_file: tuple[Path, event_files.EventFileOptions] | None = None) -> dict:
     """Run the home-pose pipeline of config `cfg`, write OUTPUTS into `out`.
 
-    `on_step(done)` reports the steps simulated so far (a progress line).
+    `on_step(done)` reports the steps simulated so far (a progress line). `event_file` (a file and
+    how to bin it) replaces the simulated camera by the recording; the file is checked before any work.
     """
     from neurojax.paper.wiring import build_pipeline
     from neurojax.experiments.figures import raster
     from neurojax.paper.timeline import timeline
 
     rig = load_rig(cfg.run.scene)
+    recording = None if event_file is None else event_files.load_binned(*event_file, rig.dvs.bin_ms, cfg.run.steps)
     pipe = build_pipeline(cfg)
     pipe = dataclasses.replace(pipe, net=pipe.net.probe(probes_for(pipe.net.spec.populations)))
     key = jax.random.PRNGKey(cfg.run.seed)
-    events, out_ = sense_and_run(pipe, rig, key, cfg.run.steps, cfg.run.target, on_step)
+    events, out_ = sense_and_run(pipe, rig, key, cfg.run.steps, cfg.run.target, on_step, recording)
     spikes = {k[:-2]: v for k, v in out_.items() if k.endswith(".s")}
     volts = {k[:-2]: v for k, v in out_.items() if k.endswith(".v")}
     labels = socket_labels(rig, cfg.input.shape)
@@ -205,7 +244,10 @@ def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary = {"target": cfg.run.target, "seed": cfg.run.seed, "steps": cfg.run.steps,
-               "numerics": cfg.run.numerics, **{k: v for k, v in tl.items() if k != "first_spike"},
+               "numerics": cfg.run.numerics,
+               **({} if event_file is None else {"events_file": str(event_file[0]),
+                                                 "events_options": dataclasses.asdict(event_file[1])}),
+               **{k: v for k, v in tl.items() if k != "first_spike"},
                "first_spike": tl["first_spike"],
                "events_per_socket": {c: int(np.asarray(events)[:, labels == i].sum())
                                      for i, c in enumerate(pipe.classes)}}

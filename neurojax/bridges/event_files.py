@@ -52,6 +52,8 @@ class Binned(NamedTuple):
     height: int          # region height, pixels
     width: int           # region width, pixels
     n_bins: int          # bins from the start time to the last event, inclusive
+    options: EventFileOptions  # how the recording was binned
+    bin_ms: float        # bin length, milliseconds
 
 
 def load_faery():
@@ -148,7 +150,7 @@ def read_events(path: str | Path, sensor: tuple[int, int] | None = None) -> Reco
     try:
         chunks = [c for c in stream if len(c)]
     except Exception as err:
-        raise ValueError(f"{path}: unreadable {kind.upper()} file ({_first_line(err)})") from None
+        raise ValueError(f"{path}: not a readable {kind.upper()} file ({_first_line(err)})") from None
     if not chunks:
         raise ValueError(f"{path}: no events")
     ev = np.concatenate(chunks)
@@ -179,7 +181,7 @@ def bin_events(rec: Recording, options: EventFileOptions, bin_ms: float) -> Binn
         order = np.argsort(bins, kind="stable")
         bins, pix = bins[order], pix[order]
     n_bins = int(np.floor((rec.t.max() - start) / (bin_ms * 1e3))) + 1
-    return Binned(rec.path, bins, pix, h, w, n_bins)
+    return Binned(rec.path, bins, pix, h, w, n_bins, options, bin_ms)
 
 
 def counts(binned: Binned, b0: int, n: int) -> np.ndarray:

@@ -220,19 +220,24 @@ def report_text(tl: dict, target: str, out: Path) -> str:
     return describe(tl, target) + f"\noutputs in {out}: {', '.join(OUTPUTS)}"
 
 
+def load_recording(cfg, path: str | Path, options: event_files.EventFileOptions = event_files.EventFileOptions()
+                   ) -> event_files.Binned:
+    """An event file binned into the steps of `cfg`'s rig, checked to last `cfg.run.steps` (host side, no tracing)."""
+    return event_files.load_binned(path, options, load_rig(cfg.run.scene).dvs.bin_ms, cfg.run.steps)
+
+
 def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None,
-                   event_file: tuple[Path, event_files.EventFileOptions] | None = None) -> dict:
+                   recording: event_files.Binned | None = None) -> dict:
     """Run the home-pose pipeline of config `cfg`, write OUTPUTS into `out`.
 
-    `on_step(done)` reports the steps simulated so far (a progress line). `event_file` (a file and
-    how to bin it) replaces the simulated camera by the recording; the file is checked before any work.
+    `on_step(done)` reports the steps simulated so far (a progress line). A `recording`
+    (`load_recording`) replaces the simulated camera; the seed then seeds only its rate code.
     """
     from neurojax.paper.wiring import build_pipeline
     from neurojax.experiments.figures import raster
     from neurojax.paper.timeline import timeline
 
     rig = load_rig(cfg.run.scene)
-    recording = None if event_file is None else event_files.load_binned(*event_file, rig.dvs.bin_ms, cfg.run.steps)
     pipe = build_pipeline(cfg)
     pipe = dataclasses.replace(pipe, net=pipe.net.probe(probes_for(pipe.net.spec.populations)))
     key = jax.random.PRNGKey(cfg.run.seed)
@@ -245,8 +250,8 @@ def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None,
     out.mkdir(parents=True, exist_ok=True)
     summary = {"target": cfg.run.target, "seed": cfg.run.seed, "steps": cfg.run.steps,
                "numerics": cfg.run.numerics,
-               **({} if event_file is None else {"events_file": str(event_file[0]),
-                                                 "events_options": dataclasses.asdict(event_file[1])}),
+               **({} if recording is None else {"events_file": str(recording.path),
+                                                "events_options": dataclasses.asdict(recording.options)}),
                **{k: v for k, v in tl.items() if k != "first_spike"},
                "first_spike": tl["first_spike"],
                "events_per_socket": {c: int(np.asarray(events)[:, labels == i].sum())

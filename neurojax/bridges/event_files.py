@@ -47,8 +47,8 @@ class Recording(NamedTuple):
 class Binned(NamedTuple):
     """A recording's events as (bin, pixel of the region) pairs, sorted by bin."""
     path: Path
-    bins: np.ndarray     # int64[N] step index from the start time
-    pix: np.ndarray      # int64[N] row * width + column inside the region
+    bins: np.ndarray     # int32[N] step index from the start time
+    pix: np.ndarray      # int32[N] row * width + column inside the region
     height: int          # region height, pixels
     width: int           # region width, pixels
     n_bins: int          # bins from the start time to the last event, inclusive
@@ -130,14 +130,9 @@ def _first_line(err: Exception) -> str:
     return text.splitlines()[0] if text else type(err).__name__
 
 
-def read_events(path: str | Path, sensor: tuple[int, int] | None = None) -> Recording:
-    """Every event of an AEDAT4, EVT2/EVT3 (.raw), DAT or CSV (`t,x,y,p`, t in microseconds) file.
-
-    `sensor` (width, height) must equal the size the file states; a CSV states none and needs it.
-    Raises a one-line ValueError naming the file for an unknown suffix, an empty or truncated file,
-    a file of another format, no events, a size unlike `sensor`, or events outside the sensor.
-    """
-    faery, path = load_faery(), Path(path)
+def _open(path: Path, sensor: tuple[int, int] | None):
+    """(faery stream, file type, width, height) of `path`, its sensor size checked against `sensor`."""
+    faery = load_faery()
     kind = file_type(path)
     if kind == "csv" and sensor is None:
         raise ValueError(f"{path}: a CSV file does not say its sensor size; give it (width, height)")
@@ -147,48 +142,115 @@ def read_events(path: str | Path, sensor: tuple[int, int] | None = None) -> Reco
         raise ValueError(f"{path}: the file does not say its sensor size; give it (width, height)")
     if sensor is not None and (width, height) != tuple(sensor):
         raise ValueError(f"{path}: the file's sensor is {width}x{height}, not {sensor[0]}x{sensor[1]}")
+    return stream, kind, width, height
+
+
+def _chunks(path: Path, stream, kind: str, width: int, height: int) -> Iterator[np.ndarray]:
+    """The file's non-empty event chunks in faery's dtype; a ValueError for a read failure or an event off the sensor."""
+    seen = 0
     try:
-        chunks = [c for c in stream if len(c)]
+        for ev in stream:
+            outside = (ev["x"] >= width) | (ev["y"] >= height)
+            if outside.any():
+                i = int(np.argmax(outside))
+                raise ValueError(f"{path}: event {seen + i} at x={ev['x'][i]}, y={ev['y'][i]} lies outside the "
+                                 f"{width}x{height} sensor")
+            seen += len(ev)
+            if len(ev):
+                yield ev
+    except ValueError:
+        raise
     except Exception as err:
         raise ValueError(f"{path}: not a readable {kind.upper()} file ({_first_line(err)})") from None
+
+
+def read_events(path: str | Path, sensor: tuple[int, int] | None = None) -> Recording:
+    """Every event of an AEDAT4, EVT2/EVT3 (.raw), DAT or CSV (`t,x,y,p`, t in microseconds) file.
+
+    `sensor` (width, height) must equal the size the file states; a CSV states none and needs it.
+    Raises a one-line ValueError naming the file for an unknown suffix, an empty or truncated file,
+    a file of another format, no events, a size unlike `sensor`, or events outside the sensor.
+    """
+    path = Path(path)
+    stream, kind, width, height = _open(path, sensor)
+    chunks = list(_chunks(path, stream, kind, width, height))
     if not chunks:
         raise ValueError(f"{path}: no events")
     ev = np.concatenate(chunks)
-    rec = Recording(path, width, height, ev["t"].astype(np.int64), ev["x"], ev["y"], ev["on"].astype(bool))
-    outside = (rec.x >= width) | (rec.y >= height)
-    if outside.any():
-        i = int(np.argmax(outside))
-        raise ValueError(f"{path}: event {i} at x={rec.x[i]}, y={rec.y[i]} lies outside the {width}x{height} sensor")
-    return rec
+    return Recording(path, width, height, ev["t"].astype(np.int64), ev["x"], ev["y"], ev["on"].astype(bool))
+
+
+def _region(path: Path, options: EventFileOptions, width: int, height: int) -> tuple[int, int, int, int]:
+    """`options`' region (x0, y0, w, h), checked to lie on the sensor, and its polarity checked."""
+    x0, y0, w, h = options.region or (0, 0, width, height)
+    if min(w, h) < 1 or x0 < 0 or y0 < 0 or x0 + w > width or y0 + h > height:
+        raise ValueError(f"{path}: region x0={x0}, y0={y0}, {w}x{h} is not inside the {width}x{height} sensor")
+    if options.polarity not in POLARITIES:
+        raise ValueError(f"polarity {options.polarity!r}; allowed: {', '.join(POLARITIES)}")
+    return x0, y0, w, h
+
+
+def _bin_chunk(t: np.ndarray, x: np.ndarray, y: np.ndarray, on: np.ndarray, region: tuple[int, int, int, int],
+               polarity: str, start: int, bin_ms: float) -> tuple[np.ndarray, np.ndarray]:
+    """(bins int32, pixels int32) of the events from `start` inside `region` of `polarity`."""
+    x0, y0, w, h = region
+    keep = (t >= start) & (x >= x0) & (x < x0 + w) & (y >= y0) & (y < y0 + h)
+    if polarity != "both":
+        keep &= on == (polarity == "on")
+    bins = np.floor((t[keep] - start) / (bin_ms * 1e3)).astype(np.int32)
+    pix = (y[keep].astype(np.int32) - y0) * w + (x[keep].astype(np.int32) - x0)
+    return bins, pix
+
+
+def _binned(path: Path, bins: np.ndarray, pix: np.ndarray, region, start: int, t_max: int,
+            options: EventFileOptions, bin_ms: float) -> Binned:
+    """`Binned` of (bin, pixel) pairs, sorted by bin, with the bins up to the last event at `t_max`."""
+    if start > t_max:
+        raise ValueError(f"{path}: start {start} us is after the last event ({t_max} us)")
+    if len(bins) > 1 and np.any(np.diff(bins) < 0):
+        order = np.argsort(bins, kind="stable")
+        bins, pix = bins[order], pix[order]
+    n_bins = int(np.floor((t_max - start) / (bin_ms * 1e3))) + 1
+    return Binned(path, bins, pix, region[3], region[2], n_bins, options, bin_ms)
 
 
 def bin_events(rec: Recording, options: EventFileOptions, bin_ms: float) -> Binned:
     """The events of `options`' region and polarity as (bin, pixel) pairs, bins of `bin_ms` from the start time."""
-    x0, y0, w, h = options.region or (0, 0, rec.width, rec.height)
-    if min(w, h) < 1 or x0 < 0 or y0 < 0 or x0 + w > rec.width or y0 + h > rec.height:
-        raise ValueError(f"{rec.path}: region x0={x0}, y0={y0}, {w}x{h} is not inside the {rec.width}x{rec.height} sensor")
-    if options.polarity not in POLARITIES:
-        raise ValueError(f"polarity {options.polarity!r}; allowed: {', '.join(POLARITIES)}")
+    region = _region(rec.path, options, rec.width, rec.height)
     start = int(rec.t[0]) if options.start_us is None else int(options.start_us)
-    if start > rec.t.max():
-        raise ValueError(f"{rec.path}: start {start} us is after the last event ({int(rec.t.max())} us)")
-    keep = (rec.t >= start) & (rec.x >= x0) & (rec.x < x0 + w) & (rec.y >= y0) & (rec.y < y0 + h)
-    if options.polarity != "both":
-        keep &= rec.on == (options.polarity == "on")
-    bins = np.floor((rec.t[keep] - start) / (bin_ms * 1e3)).astype(np.int64)
-    pix = (rec.y[keep].astype(np.int64) - y0) * w + (rec.x[keep].astype(np.int64) - x0)
-    if len(bins) > 1 and np.any(np.diff(bins) < 0):
-        order = np.argsort(bins, kind="stable")
-        bins, pix = bins[order], pix[order]
-    n_bins = int(np.floor((rec.t.max() - start) / (bin_ms * 1e3))) + 1
-    return Binned(rec.path, bins, pix, h, w, n_bins, options, bin_ms)
+    bins, pix = _bin_chunk(rec.t, rec.x, rec.y, rec.on, region, options.polarity, start, bin_ms)
+    return _binned(rec.path, bins, pix, region, start, int(rec.t.max()), options, bin_ms)
+
+
+def load_binned(path: str | Path, options: EventFileOptions, bin_ms: float, steps: int) -> Binned:
+    """`read_events` then `bin_events`, a chunk of the file at a time (the recording is never held whole).
+
+    A ValueError if the recording is shorter than `steps` bins.
+    """
+    path = Path(path)
+    stream, kind, width, height = _open(path, options.sensor)
+    region = _region(path, options, width, height)
+    start, t_max, parts = options.start_us, None, []
+    for ev in _chunks(path, stream, kind, width, height):
+        t = ev["t"].astype(np.int64)
+        start = int(t[0]) if start is None else int(start)
+        t_max = int(t.max()) if t_max is None else max(t_max, int(t.max()))
+        parts.append(_bin_chunk(t, ev["x"], ev["y"], ev["on"], region, options.polarity, start, bin_ms))
+    if not parts:
+        raise ValueError(f"{path}: no events")
+    binned = _binned(path, np.concatenate([b for b, _ in parts]), np.concatenate([p for _, p in parts]), region,
+                     start, t_max, options, bin_ms)
+    if binned.n_bins < steps:
+        raise ValueError(f"{binned.path}: {binned.n_bins} bins of {bin_ms:g} ms from the start time, "
+                         f"fewer than the {steps} steps asked for")
+    return binned
 
 
 def counts(binned: Binned, b0: int, n: int) -> np.ndarray:
     """int32[n, h, w]: events per region pixel in bins b0 .. b0 + n - 1 (zero past the recording)."""
     lo, hi = np.searchsorted(binned.bins, [b0, b0 + n])
     size = binned.height * binned.width
-    flat = np.bincount((binned.bins[lo:hi] - b0) * size + binned.pix[lo:hi], minlength=n * size)
+    flat = np.bincount((binned.bins[lo:hi].astype(np.int64) - b0) * size + binned.pix[lo:hi], minlength=n * size)
     return flat.reshape(n, binned.height, binned.width).astype(np.int32)
 
 
@@ -223,15 +285,6 @@ def file_stream(binned: Binned, dvs_cfg: dvs.DVSConfig) -> tuple[Callable, Calla
         return key, encode_bins(params, key, jnp.asarray(bins), jnp.asarray(c))
 
     return start, advance
-
-
-def load_binned(path: str | Path, options: EventFileOptions, bin_ms: float, steps: int) -> Binned:
-    """`read_events` then `bin_events`; a ValueError if the recording is shorter than `steps` bins."""
-    binned = bin_events(read_events(path, options.sensor), options, bin_ms)
-    if binned.n_bins < steps:
-        raise ValueError(f"{binned.path}: {binned.n_bins} bins of {bin_ms:g} ms from the start time, "
-                         f"fewer than the {steps} steps asked for")
-    return binned
 
 
 def events_of_counts(counts: np.ndarray, b0: int, bin_us: int) -> np.ndarray:

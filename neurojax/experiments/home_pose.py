@@ -1,10 +1,10 @@
 """Home-pose runs: the socketboard seen by the vibrating eye-in-hand DVS, fed through the pipeline.
 
 `HomeEnv` is the world with the arm held at its home pose: `reset(env, key) -> HomeState` and
-`step(env, state) -> (state, events)` are pure, like the closed-loop `Env`
+`step(env, state) -> (state, spikes)` are pure, like the closed-loop `Env`
 (neurojax/experiments/env.py), but open loop: the actor drives nothing, so a seed's events are the
-same for every network. A home run senses with the env and runs the pipeline on its events; scans
-and `neurojax reproduce` sense once and run many networks on the same events.
+same for every network. A home run senses with the env (or reads a recording) and runs the
+pipeline on the spikes; scans and `neurojax reproduce` sense once and run many networks on them.
 """
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from neurojax.bridges import event_files
 from neurojax.engine import config as nconfig
 from neurojax.engine import pytree
 from neurojax.engine.network import run
@@ -40,6 +41,12 @@ def load_rig(name_or_path: str, overrides=()) -> camera.RigConfig:
     return camera.load_rig(path, overrides)
 
 
+def run_keys(key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """A home-pose run's keys from its seed key: tremor phases, sensor state, the bins (noise, rate code)."""
+    k_tremor, k_init, k_bins = jax.random.split(key, 3)
+    return k_tremor, k_init, k_bins
+
+
 @pytree.dataclass(data=("board", "cam", "dvs_params", "home"))
 @dataclasses.dataclass(frozen=True, eq=False)
 class HomeEnv:
@@ -56,7 +63,7 @@ class HomeState(NamedTuple):
     """One home-pose run's sensor state."""
     sensor: dvs.DVSState
     tremor: camera.Tremor
-    k_bins: jax.Array    # PRNG key of the bins' noise
+    k_bins: jax.Array    # PRNG key of the bins' noise and rate code
     t: jax.Array         # f32 bins sensed so far
 
 
@@ -68,30 +75,69 @@ def make_home_env(rig: camera.RigConfig) -> HomeEnv:
 
 
 def reset(env: HomeEnv, key: jax.Array) -> HomeState:
-    """A run from its key: the camera's tremor phases and the sensor looking at the first pose."""
-    k_tremor, k_init, k_bins = jax.random.split(key, 3)
+    """A run from its seed key: the camera's tremor phases and the sensor looking at the first pose."""
+    k_tremor, k_init, k_bins = run_keys(key)
     tremor = camera.make_tremor(env.rig.tremor, k_tremor)
     pose0 = jax.tree.map(lambda a: a[0], camera.tremor_poses(env.home, tremor, jnp.zeros(1)))
     return HomeState(dvs.init(k_init, env.dvs_params, camera.render(env.board, env.cam, pose0)), tremor, k_bins,
                      jnp.float32(0.0))
 
 
-def step(env: HomeEnv, state: HomeState) -> tuple[HomeState, jax.Array]:
-    """Sense one 20 ms bin (pure): the new state and the input spikes bool[80, 80].
-
-    Nothing of the spikes feeds the next step (open loop), so they come beside the state.
-    """
+def step_counts(env: HomeEnv, state: HomeState) -> tuple[HomeState, tuple[jax.Array, jax.Array]]:
+    """Sense one 20 ms bin (pure): the new state, the sensor's events per pixel int32[H, W] and the
+    input spikes bool[80, 80]. Nothing of them feeds the next step (open loop)."""
     bin_s, b = env.rig.dvs.bin_ms * 1e-3, state.t
     poses = camera.tremor_poses(env.home, state.tremor, camera.bin_times(b * bin_s, env.rig.dvs.n_sub, bin_s))
-    sensor, _, events = event_camera.frame_bin(env.board, env.cam, env.dvs_params, state.sensor,
-                                               jax.random.fold_in(state.k_bins, b), poses, kernel=env.kernel,
-                                               unroll=env.rig.dvs.unroll)
-    return state._replace(sensor=sensor, t=b + 1), events
+    sensor, counts, spikes = event_camera.frame_bin(env.board, env.cam, env.dvs_params, state.sensor,
+                                                    jax.random.fold_in(state.k_bins, b), poses, kernel=env.kernel,
+                                                    unroll=env.rig.dvs.unroll)
+    return state._replace(sensor=sensor, t=b + 1), (counts, spikes)
+
+
+def step(env: HomeEnv, state: HomeState) -> tuple[HomeState, jax.Array]:
+    """`step_counts` without the per-pixel events: the new state and the input spikes bool[80, 80]."""
+    state, (_, spikes) = step_counts(env, state)
+    return state, spikes
 
 
 def rollout(env: HomeEnv, state: HomeState, steps: int) -> tuple[HomeState, jax.Array]:
     """`steps` steps from `state`: the final state and the spikes bool[steps, 80, 80]."""
     return jax.lax.scan(lambda s, _: step(env, s), state, None, length=steps)
+
+
+def rollout_counts(env: HomeEnv, state: HomeState, steps: int):
+    """`rollout` also giving the events per pixel: (state, (int32[steps, H, W], bool[steps, 80, 80]))."""
+    return jax.lax.scan(lambda s, _: step_counts(env, s), state, None, length=steps)
+
+
+def home_stream(rig: camera.RigConfig, counts: bool = False) -> tuple[Callable, Callable]:
+    """Compiled (start(key) -> carry, advance(carry, n) -> (carry, spikes bool[n, 80, 80])) of a home run.
+
+    The env is bound, not passed: its arrays compile in as constants, as in `make_home_events`, so
+    pieces joined equal the scans' events bit for bit (XLA folds constants, which can round
+    differently). With `counts`, advance gives (events per pixel, spikes), as `rollout_counts`.
+    """
+    env = make_home_env(rig)
+    return jax.jit(partial(reset, env)), jax.jit(partial(rollout_counts if counts else rollout, env), static_argnums=1)
+
+
+def recorded_event_stream(rig: camera.RigConfig, binned: event_files.Binned) -> tuple[Callable, Callable]:
+    """(start, advance) as `home_stream`, giving a recording's spikes: the seed key seeds only the rate code.
+
+    Host functions (the file is binned on the host, each piece encoded by one compiled call). With the
+    events `neurojax camera` writes for a seed, the same seed gives the simulated stream's spikes.
+    """
+    start_file, advance_file = event_files.file_stream(binned, rig.dvs)
+
+    def start(key: jax.Array):
+        return start_file(run_keys(key)[2]), 0
+
+    def advance(carry, n: int):
+        k, b0 = carry
+        k, spikes = advance_file(k, jnp.arange(b0, b0 + n, dtype=jnp.float32))
+        return (k, b0 + n), spikes
+
+    return start, advance
 
 
 def make_home_events(rig: camera.RigConfig):
@@ -143,24 +189,24 @@ def chunk_steps(steps: int, updates: int = 20, least: int = 10) -> int:
 
 
 def sense_and_run(pipe: Pipeline, rig: camera.RigConfig, key: jax.Array, steps: int, target: str,
-                  on_step: Callable[[int], None] | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+                  on_step: Callable[[int], None] | None = None,
+                  recording: event_files.Binned | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Sense `steps` bins at the home pose and run `pipe` on them, a chunk of steps per compiled call.
 
     Returns (events bool[steps, 80, 80], probes as `run_home`): the same arrays as
     `make_home_events` then `run_home` (each step depends only on the steps before it; the last
-    chunk runs past `steps` and is cut). `on_step(done)` is called after each chunk.
+    chunk runs past `steps` and is cut). `on_step(done)` is called after each chunk. With a
+    `recording` (`event_files.load_binned`) its events are the input instead of the simulated camera.
     """
     n = chunk_steps(steps)
-    env = make_home_env(rig)
-    # The env is bound, not passed: its arrays compile in as constants, as in `make_home_events`, so
-    # the events equal the scans' bit for bit (XLA folds constants, which can round differently).
-    sense, think = jax.jit(partial(rollout, env), static_argnums=1), _run(pipe)
+    start, sense = home_stream(rig) if recording is None else recorded_event_stream(rig, recording)
+    think = _run(pipe)
     inputs = {"user": jnp.broadcast_to(jnp.asarray(pipe.user_input(target)), (n, len(pipe.classes))),
               "contact": jnp.zeros((n, 1), bool)}
-    sensor, state = jax.jit(partial(reset, env))(key), pipe.net.state
+    carry, state = start(key), pipe.net.state
     events, outs = [], []
     for b0 in range(0, steps, n):
-        sensor, ev = sense(sensor, n)
+        carry, ev = sense(carry, n)
         state, out = think(pipe.net.params, state, {**inputs, "events": ev})
         events.append(np.asarray(ev))
         outs.append({k: np.asarray(v) for k, v in out.items()})
@@ -212,10 +258,18 @@ def report_text(tl: dict, target: str, out: Path) -> str:
     return describe(tl, target) + f"\noutputs in {out}: {', '.join(OUTPUTS)}"
 
 
-def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None) -> dict:
+def load_recording(cfg, path: str | Path, options: event_files.EventFileOptions = event_files.EventFileOptions()
+                   ) -> event_files.Binned:
+    """An event file binned into the steps of `cfg`'s rig, checked to last `cfg.run.steps` (host side, no tracing)."""
+    return event_files.load_binned(path, options, load_rig(cfg.run.scene).dvs.bin_ms, cfg.run.steps)
+
+
+def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None,
+                   recording: event_files.Binned | None = None) -> dict:
     """Run the home-pose pipeline of config `cfg`, write OUTPUTS into `out`.
 
-    `on_step(done)` reports the steps simulated so far (a progress line).
+    `on_step(done)` reports the steps simulated so far (a progress line). A `recording`
+    (`load_recording`) replaces the simulated camera; the seed then seeds only its rate code.
     """
     from neurojax.paper.wiring import build_pipeline
     from neurojax.experiments.figures import raster
@@ -225,7 +279,7 @@ def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None)
     pipe = build_pipeline(cfg)
     pipe = dataclasses.replace(pipe, net=pipe.net.probe(probes_for(pipe.net.spec.populations)))
     key = jax.random.PRNGKey(cfg.run.seed)
-    events, out_ = sense_and_run(pipe, rig, key, cfg.run.steps, cfg.run.target, on_step)
+    events, out_ = sense_and_run(pipe, rig, key, cfg.run.steps, cfg.run.target, on_step, recording)
     spikes = {k[:-2]: v for k, v in out_.items() if k.endswith(".s")}
     volts = {k[:-2]: v for k, v in out_.items() if k.endswith(".v")}
     labels = socket_labels(rig, cfg.input.shape)
@@ -233,7 +287,10 @@ def run_and_report(cfg, out: Path, on_step: Callable[[int], None] | None = None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary = {"target": cfg.run.target, "seed": cfg.run.seed, "steps": cfg.run.steps,
-               "numerics": cfg.run.numerics, **{k: v for k, v in tl.items() if k != "first_spike"},
+               "numerics": cfg.run.numerics,
+               **({} if recording is None else {"events_file": str(recording.path),
+                                                "events_options": dataclasses.asdict(recording.options)}),
+               **{k: v for k, v in tl.items() if k != "first_spike"},
                "first_spike": tl["first_spike"],
                "events_per_socket": {c: int(np.asarray(events)[:, labels == i].sum())
                                      for i, c in enumerate(pipe.classes)}}

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 import test_layers as L  # noqa: E402
 
-ROWS = [("neurojax.cli",), ("neurojax.sweeps",), ("neurojax.experiments",), ("neurojax.paper", "robot"),
+ROWS = [("neurojax.cli",), ("neurojax.sweeps",), ("neurojax.experiments",), ("neurojax.bridges",), ("neurojax.paper", "robot"),
         ("neurojax.loihi",), ("neurojax.engine",)]
 
 
@@ -35,7 +35,7 @@ def modules_of(layer: str) -> list[str]:
 
 
 def main() -> None:
-    fig = Figure(figsize=(11, 9), dpi=110)
+    fig = Figure(figsize=(11, 1.3 * len(ROWS) + 0.6), dpi=110)
     ax = fig.add_axes([0, 0, 1, 1])
     ax.set_xlim(0, 11)
     ax.set_ylim(0, len(ROWS) * 1.5)

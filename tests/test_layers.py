@@ -8,8 +8,8 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"neurojax.engine": 0, "robot": 1, "neurojax.loihi": 1, "neurojax.paper": 2, "neurojax.experiments": 3,
-          "neurojax.bridges": 3, "neurojax.sweeps": 4, "neurojax.cli": 5}
+LAYERS = {"neurojax.engine": 0, "robot": 1, "neurojax.loihi": 1, "neurojax.paper": 2, "neurojax.bridges": 3,
+          "neurojax.experiments": 4, "neurojax.sweeps": 5, "neurojax.cli": 6}
 # what each layer may import besides itself
 ALLOWED = {
     "neurojax.engine": set(),

@@ -235,8 +235,7 @@ class Convolution(Connection):
     @property
     def uniform(self) -> bool:
         """Every kernel entry is used and carries one non-zero weight (a box, e.g. the gate's dilation):
-        then the window sum of the spikes (two cumulative sums) replaces the per-tap adds, exactly in
-        fixed point."""
+        then the window sum of the spikes (`_box_sum`) replaces the per-tap adds, exactly in fixed point."""
         k = self.effective_kernel()[0]
         return bool(self._used().all() and k.flat[0] != 0 and (k == k.flat[0]).all())
 
@@ -252,7 +251,7 @@ class Convolution(Connection):
         img = self.spikes(x).reshape(S0, S1)
         p = jnp.pad(img, ((c0, c0), (c1, c1)))
         if self.uniform:
-            acc = t.w[0] * _box_sum(p, np.shape(self.kernel), (S0, S1))
+            acc = t.w[0] * _box_sum(p, np.shape(self.kernel))
         else:
             # binary spikes in fixed point: w & -s (all bits set where a spike is) replaces the multiply,
             # 27% faster on the CPU
@@ -263,7 +262,7 @@ class Convolution(Connection):
                 tap = src[i:i + S0, j:j + S1]
                 acc = acc + ((t.w[n] & tap) if masked else t.w[n] * tap)
         if self.has_pad and self.effective_kernel()[1] != 0:
-            acc = acc + t.pad * (img.sum() - _box_sum(p, np.shape(self.kernel), (S0, S1)))
+            acc = acc + t.pad * (img.sum() - _box_sum(p, np.shape(self.kernel)))
         acc = acc.reshape(-1)
         if self.fixed and self.weight_exp:
             acc = q.scale_activation(acc, self.weight_exp)
@@ -280,12 +279,33 @@ class Convolution(Connection):
         return np.where(inside, vals, pad).reshape(S0 * S1, S0 * S1)
 
 
-def _box_sum(p: Array, kshape, out_shape) -> Array:
-    """Sum of the padded image over each kernel window (its full extent), by two cumulative sums."""
-    c = jnp.pad(jnp.cumsum(jnp.cumsum(p, 0), 1), ((1, 0), (1, 0)))
-    h, w = kshape
-    S0, S1 = out_shape
-    return c[h:h + S0, w:w + S1] - c[:S0, w:w + S1] - c[h:h + S0, :S1] + c[:S0, :S1]
+def _window_sum(a: Array, n: int, axis: int) -> Array:
+    """Sums of every n consecutive entries of `a` along `axis` (length L -> L - n + 1), exact.
+
+    Sums over 1, 2, 4, ... entries are built by doubling and combined by n's binary digits: about
+    2 log2(n) adds per entry; on the CPU 6-14x faster than the window of two lax.cumsum
+    (BENCHMARKS.md, "Pipeline step by part").
+    """
+    def part(x, start, length):
+        return lax.slice_in_dim(x, start, start + length, axis=axis)
+    blocks = {1: a}
+    w = 1
+    while 2 * w <= n:
+        b = blocks[w]
+        blocks[2 * w] = part(b, 0, b.shape[axis] - w) + part(b, w, b.shape[axis] - w)
+        w *= 2
+    out_len, acc, off = a.shape[axis] - n + 1, None, 0
+    for w in sorted(blocks, reverse=True):
+        if n - off >= w:
+            t = part(blocks[w], off, out_len)
+            acc = t if acc is None else acc + t
+            off += w
+    return acc
+
+
+def _box_sum(p: Array, kshape) -> Array:
+    """Sum of the padded image over each kernel window (its full extent), one axis after the other."""
+    return _window_sum(_window_sum(p, kshape[0], 0), kshape[1], 1)
 
 
 # ------------------------------------------------------------------------- one-to-one and full

@@ -420,8 +420,10 @@ class BlockSum(Connection):
 class Conv2d(Connection):
     """Multi-channel strided 2-D convolution (CNN layers, pooling): kernel [out, in, kh, kw].
 
-    Source (in, H, W) -> destination (out, H', W') with zero padding; computed by lax.conv in
-    float32 at highest precision, exact for integer weights while every sum stays below 2^24.
+    Source (in, H, W) -> destination (out, H', W') with zero padding; computed as one matrix product
+    of the kernel [out, in kh kw] with the image patches [in kh kw, H' W'] (im2col), in float32 at
+    highest precision, exact for integer weights while every sum stays below 2^24 (else int32).
+    On the CPU 1.3-12x faster than lax.conv at the classifier's shapes (BENCHMARKS.md).
     """
 
     kernel: Any = None
@@ -451,10 +453,20 @@ class Conv2d(Connection):
         return WeightTable(self._store(k, np.abs(k).sum(axis=(1, 2, 3)).max() < _EXACT_F32))
 
     def apply(self, t: WeightTable, x: Array) -> Array:
-        img = x.reshape(self.src_shape)[None].astype(t.w.dtype)
-        pads = [(p, p) for p in self.padding]
-        out = lax.conv_general_dilated(img, t.w, self.stride, pads, precision=lax.Precision.HIGHEST)
-        return self.finish(out.reshape(-1))
+        o, i, kh, kw = t.w.shape
+        patches = _patches(x.reshape(self.src_shape).astype(t.w.dtype), (kh, kw), self.stride, self.padding)
+        return self.finish(_matvec(t.w.reshape(o, i * kh * kw), patches).reshape(-1))
 
     def dense_matrix(self):
         raise NotImplementedError("Conv2d has no dense form here; use its kernel")
+
+
+def _patches(img: Array, kshape, stride, padding) -> Array:
+    """im2col: [in, H, W] -> [in kh kw, H' W'], row (c, a, b) holding pixel (a, b) of every window."""
+    (kh, kw), (sy, sx), (py, px) = kshape, stride, padding
+    c = img.shape[0]
+    p = jnp.pad(img, ((0, 0), (py, py), (px, px)))
+    ho, wo = (p.shape[1] - kh) // sy + 1, (p.shape[2] - kw) // sx + 1
+    taps = [lax.slice(p, (0, a, b), (c, a + (ho - 1) * sy + 1, b + (wo - 1) * sx + 1), (1, sy, sx))
+            for a in range(kh) for b in range(kw)]
+    return jnp.stack(taps, axis=1).reshape(c * kh * kw, ho * wo)

@@ -249,10 +249,10 @@ class Convolution(Connection):
         S0, S1 = self.src_shape
         c0, c1 = self.centre
         img = self.spikes(x).reshape(S0, S1)
-        p = jnp.pad(img, ((c0, c0), (c1, c1)))
         if self.uniform:
-            acc = t.w[0] * _box_sum(p, np.shape(self.kernel))
+            acc = t.w[0] * self._box_sum(x)
         else:
+            p = jnp.pad(img, ((c0, c0), (c1, c1)))
             # binary spikes in fixed point: w & -s (all bits set where a spike is) replaces the multiply,
             # 27% faster on the CPU
             masked = self.fixed and x.dtype == jnp.bool_
@@ -262,11 +262,27 @@ class Convolution(Connection):
                 tap = src[i:i + S0, j:j + S1]
                 acc = acc + ((t.w[n] & tap) if masked else t.w[n] * tap)
         if self.has_pad and self.effective_kernel()[1] != 0:
-            acc = acc + t.pad * (img.sum() - _box_sum(p, np.shape(self.kernel)))
+            acc = acc + t.pad * (img.sum() - self._box_sum(x))
         acc = acc.reshape(-1)
         if self.fixed and self.weight_exp:
             acc = q.scale_activation(acc, self.weight_exp)
         return acc
+
+    def _box_sum(self, x: Array) -> Array:
+        """Spike count of each kernel window (clipped to the field): B0 @ img @ B1 with banded 0/1 matrices.
+
+        Exact: float32 for binary spikes (counts < 2^24), int32 for other fixed-point inputs. Matrix
+        products do not fuse into their consumers, where shifted adds would be recomputed per output.
+        """
+        S0, S1 = self.src_shape
+        dt = (jnp.float32 if x.dtype == jnp.bool_ else jnp.int32) if self.fixed else self.dtype
+        img = x.reshape(S0, S1).astype(dt)
+        out = img
+        if self.centre[0]:
+            out = _matvec(jnp.asarray(_band(S0, self.centre[0]), dt), out)
+        if self.centre[1]:
+            out = _matvec(out, jnp.asarray(_band(S1, self.centre[1]), dt))
+        return out.astype(jnp.int32) if self.fixed else out
 
     def dense_matrix(self):
         S0, S1 = self.src_shape
@@ -279,33 +295,10 @@ class Convolution(Connection):
         return np.where(inside, vals, pad).reshape(S0 * S1, S0 * S1)
 
 
-def _window_sum(a: Array, n: int, axis: int) -> Array:
-    """Sums of every n consecutive entries of `a` along `axis` (length L -> L - n + 1), exact.
-
-    Sums over 1, 2, 4, ... entries are built by doubling and combined by n's binary digits: about
-    2 log2(n) adds per entry; on the CPU 6-14x faster than the window of two lax.cumsum
-    (BENCHMARKS.md, "Pipeline step by part").
-    """
-    def part(x, start, length):
-        return lax.slice_in_dim(x, start, start + length, axis=axis)
-    blocks = {1: a}
-    w = 1
-    while 2 * w <= n:
-        b = blocks[w]
-        blocks[2 * w] = part(b, 0, b.shape[axis] - w) + part(b, w, b.shape[axis] - w)
-        w *= 2
-    out_len, acc, off = a.shape[axis] - n + 1, None, 0
-    for w in sorted(blocks, reverse=True):
-        if n - off >= w:
-            t = part(blocks[w], off, out_len)
-            acc = t if acc is None else acc + t
-            off += w
-    return acc
-
-
-def _box_sum(p: Array, kshape) -> Array:
-    """Sum of the padded image over each kernel window (its full extent), one axis after the other."""
-    return _window_sum(_window_sum(p, kshape[0], 0), kshape[1], 1)
+def _band(n: int, c: int) -> np.ndarray:
+    """[n, n] 0/1 matrix with ones where |i - j| <= c: a window of half-width c along one axis."""
+    i = np.arange(n)
+    return (np.abs(i[:, None] - i[None, :]) <= c).astype(np.int32)
 
 
 # ------------------------------------------------------------------------- one-to-one and full

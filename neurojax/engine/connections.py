@@ -235,8 +235,7 @@ class Convolution(Connection):
     @property
     def uniform(self) -> bool:
         """Every kernel entry is used and carries one non-zero weight (a box, e.g. the gate's dilation):
-        then the window sum of the spikes (two cumulative sums) replaces the per-tap adds, exactly in
-        fixed point."""
+        then the window sum of the spikes (`_box_sum`) replaces the per-tap adds, exactly in fixed point."""
         k = self.effective_kernel()[0]
         return bool(self._used().all() and k.flat[0] != 0 and (k == k.flat[0]).all())
 
@@ -250,10 +249,10 @@ class Convolution(Connection):
         S0, S1 = self.src_shape
         c0, c1 = self.centre
         img = self.spikes(x).reshape(S0, S1)
-        p = jnp.pad(img, ((c0, c0), (c1, c1)))
         if self.uniform:
-            acc = t.w[0] * _box_sum(p, np.shape(self.kernel), (S0, S1))
+            acc = t.w[0] * self._box_sum(x)
         else:
+            p = jnp.pad(img, ((c0, c0), (c1, c1)))
             # binary spikes in fixed point: w & -s (all bits set where a spike is) replaces the multiply,
             # 27% faster on the CPU
             masked = self.fixed and x.dtype == jnp.bool_
@@ -263,11 +262,27 @@ class Convolution(Connection):
                 tap = src[i:i + S0, j:j + S1]
                 acc = acc + ((t.w[n] & tap) if masked else t.w[n] * tap)
         if self.has_pad and self.effective_kernel()[1] != 0:
-            acc = acc + t.pad * (img.sum() - _box_sum(p, np.shape(self.kernel), (S0, S1)))
+            acc = acc + t.pad * (img.sum() - self._box_sum(x))
         acc = acc.reshape(-1)
         if self.fixed and self.weight_exp:
             acc = q.scale_activation(acc, self.weight_exp)
         return acc
+
+    def _box_sum(self, x: Array) -> Array:
+        """Spike count of each kernel window (clipped to the field): B0 @ img @ B1 with banded 0/1 matrices.
+
+        Exact: float32 for binary spikes (counts < 2^24), int32 for other fixed-point inputs. Matrix
+        products do not fuse into their consumers, where shifted adds would be recomputed per output.
+        """
+        S0, S1 = self.src_shape
+        dt = (jnp.float32 if x.dtype == jnp.bool_ else jnp.int32) if self.fixed else self.dtype
+        img = x.reshape(S0, S1).astype(dt)
+        out = img
+        if self.centre[0]:
+            out = _matvec(jnp.asarray(_band(S0, self.centre[0]), dt), out)
+        if self.centre[1]:
+            out = _matvec(out, jnp.asarray(_band(S1, self.centre[1]), dt))
+        return out.astype(jnp.int32) if self.fixed else out
 
     def dense_matrix(self):
         S0, S1 = self.src_shape
@@ -280,12 +295,10 @@ class Convolution(Connection):
         return np.where(inside, vals, pad).reshape(S0 * S1, S0 * S1)
 
 
-def _box_sum(p: Array, kshape, out_shape) -> Array:
-    """Sum of the padded image over each kernel window (its full extent), by two cumulative sums."""
-    c = jnp.pad(jnp.cumsum(jnp.cumsum(p, 0), 1), ((1, 0), (1, 0)))
-    h, w = kshape
-    S0, S1 = out_shape
-    return c[h:h + S0, w:w + S1] - c[:S0, w:w + S1] - c[h:h + S0, :S1] + c[:S0, :S1]
+def _band(n: int, c: int) -> np.ndarray:
+    """[n, n] 0/1 matrix with ones where |i - j| <= c: a window of half-width c along one axis."""
+    i = np.arange(n)
+    return (np.abs(i[:, None] - i[None, :]) <= c).astype(np.int32)
 
 
 # ------------------------------------------------------------------------- one-to-one and full
@@ -400,8 +413,10 @@ class BlockSum(Connection):
 class Conv2d(Connection):
     """Multi-channel strided 2-D convolution (CNN layers, pooling): kernel [out, in, kh, kw].
 
-    Source (in, H, W) -> destination (out, H', W') with zero padding; computed by lax.conv in
-    float32 at highest precision, exact for integer weights while every sum stays below 2^24.
+    Source (in, H, W) -> destination (out, H', W') with zero padding; computed as one matrix product
+    of the kernel [out, in kh kw] with the image patches [in kh kw, H' W'] (im2col), in float32 at
+    highest precision, exact for integer weights while every sum stays below 2^24 (else int32).
+    On the CPU 1.3-12x faster than lax.conv at the classifier's shapes (BENCHMARKS.md).
     """
 
     kernel: Any = None
@@ -431,10 +446,20 @@ class Conv2d(Connection):
         return WeightTable(self._store(k, np.abs(k).sum(axis=(1, 2, 3)).max() < _EXACT_F32))
 
     def apply(self, t: WeightTable, x: Array) -> Array:
-        img = x.reshape(self.src_shape)[None].astype(t.w.dtype)
-        pads = [(p, p) for p in self.padding]
-        out = lax.conv_general_dilated(img, t.w, self.stride, pads, precision=lax.Precision.HIGHEST)
-        return self.finish(out.reshape(-1))
+        o, i, kh, kw = t.w.shape
+        patches = _patches(x.reshape(self.src_shape).astype(t.w.dtype), (kh, kw), self.stride, self.padding)
+        return self.finish(_matvec(t.w.reshape(o, i * kh * kw), patches).reshape(-1))
 
     def dense_matrix(self):
         raise NotImplementedError("Conv2d has no dense form here; use its kernel")
+
+
+def _patches(img: Array, kshape, stride, padding) -> Array:
+    """im2col: [in, H, W] -> [in kh kw, H' W'], row (c, a, b) holding pixel (a, b) of every window."""
+    (kh, kw), (sy, sx), (py, px) = kshape, stride, padding
+    c = img.shape[0]
+    p = jnp.pad(img, ((0, 0), (py, py), (px, px)))
+    ho, wo = (p.shape[1] - kh) // sy + 1, (p.shape[2] - kw) // sx + 1
+    taps = [lax.slice(p, (0, a, b), (c, a + (ho - 1) * sy + 1, b + (wo - 1) * sx + 1), (1, sy, sx))
+            for a in range(kh) for b in range(kw)]
+    return jnp.stack(taps, axis=1).reshape(c * kh * kw, ho * wo)

@@ -28,6 +28,7 @@ from robot import controller as ctl
 from robot import mjcf
 from robot.camera import MUJOCO_TO_CAMERA, RigConfig, load_rig
 from robot.controller import ControllerConfig
+from robot.insertion import InsertionConfig
 from robot.mjcf import (ArmConfig, BoardConfig, CameraConfig, HomeConfig, PhysicsConfig, ToolConfig,
                    LOCKED_JOINT, N_JOINTS)
 
@@ -43,6 +44,7 @@ class RobotConfig:
     home: HomeConfig = dataclasses.field(default_factory=HomeConfig)
     physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
+    insertion: InsertionConfig = dataclasses.field(default_factory=InsertionConfig)
 
 
 def load_config(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()) -> RobotConfig:
@@ -70,6 +72,8 @@ class ArmSpec:
     rim: float           # m, socket rim width
     plug_half_xy: tuple[float, float]  # m, plug half-size along world x, y
     ctrl: ControllerConfig
+    insertion: InsertionConfig = InsertionConfig()
+    holes: tuple[tuple[float, float, float, float], ...] = ()  # (cx, cy, sx, sy) m per socket, if enabled
 
 
 @jax.tree_util.register_dataclass
@@ -114,6 +118,7 @@ class ArmObs(NamedTuple):
     contact: jax.Array         # bool[] contact detected during this step (FT z force above threshold)
     socket: jax.Array          # int32[] socket (SOCKETS order) under the plug if contact, else -1
     bad: jax.Array             # bool[] physics unstable (latched)
+    push_max: jax.Array        # f[] N, largest downward push (-z FT force change) over the step's substeps
 
 
 # ---------------------------------------------------------------------------------------- build
@@ -131,7 +136,7 @@ def _compile(cfg: RobotConfig, cam: CameraConfig, board: BoardConfig) -> tuple[s
             raise ValueError(f"{name} must have {N_JOINTS} values, got {len(v)}")
     if min(c.kp) <= 0:
         raise ValueError(f"controller.kp must be > 0 for every joint, got {c.kp}")
-    xml = mjcf.build_xml(cfg.arm, cfg.tool, cam, board, cfg.physics, c.kp, c.kv)
+    xml = mjcf.build_xml(cfg.arm, cfg.tool, cam, board, cfg.physics, c.kp, c.kv, cfg.insertion)
     try:
         model = mujoco.MjModel.from_xml_string(xml)
     except ValueError as err:
@@ -218,7 +223,9 @@ def make_arm(cfg: RobotConfig, rig: RigConfig | None = None) -> Arm:
         control_dt=cfg.physics.n_substeps * cfg.physics.timestep, window=c.window, nq=m.nq, nv=m.nv,
         tip_site=tip, cam_site=cam, ft_site=ft, tip_body=int(m.site_bodyid[tip]),
         cam_body=int(m.site_bodyid[cam]), ft_adr=ft_adr, q_locked=q_locked, rim=board.rim_width,
-        plug_half_xy=(float(half_world[0]), float(half_world[1])), ctrl=c)
+        plug_half_xy=(float(half_world[0]), float(half_world[1])), ctrl=c, insertion=cfg.insertion,
+        holes=tuple(tuple(map(float, h)) for h in mjcf.board_holes(board, cfg.tool, cfg.insertion))
+        if cfg.insertion.enabled else ())
     mjx_model = None
     if cfg.backend == "mjx":
         from mujoco import mjx
@@ -296,12 +303,25 @@ def step(arm: Arm, state: ArmState, actor_counts, key, t=0) -> tuple[ArmState, A
     return step_native(arm, state, np.asarray(actor_counts, np.int32), np.asarray(forces, float))
 
 
-def _control(arm: Arm, state: ArmState, counts, q, x, R, jacp, jacr, bias):
-    """Shared control law: returns (ctrl f[7], x_des f[3], counts buffer)."""
+def _actor_command(arm: Arm, state: ArmState, counts):
+    """The actor's command: (velocity f[3], advanced tip target f[3], counts buffer)."""
     s = arm.spec
     buf = ctl.push_counts(state.counts, counts)
     v = ctl.velocity_command(s.ctrl, buf)
-    x_des = ctl.integrate_target(s.ctrl, state.x_des, v, s.control_dt, arm.board_centre)
+    return v, ctl.integrate_target(s.ctrl, state.x_des, v, s.control_dt, arm.board_centre), buf
+
+
+def _velocity_command(arm: Arm, state: ArmState, v):
+    """A direct tip velocity (m/s) as the command; the target may go down to the hole floors (insertion)."""
+    s = arm.spec
+    floor = dataclasses.replace(s.ctrl, target_z_min=-s.insertion.depth)
+    return v, ctl.integrate_target(floor, state.x_des, v, s.control_dt, arm.board_centre), state.counts
+
+
+def _control(arm: Arm, state: ArmState, command, q, x, R, jacp, jacr, bias):
+    """Shared control law for a command (v, x_des, buf): returns (ctrl f[7], x_des f[3], counts buffer)."""
+    s = arm.spec
+    v, x_des, buf = command
     q_ref, qd_ref = ctl.dls_reference(s.ctrl, q, jacp, jacr, x, R, x_des, arm.R_des, v, s.control_dt, LOCKED_JOINT)
     bias = bias if s.ctrl.gravity_comp else bias * 0
     ctrl = ctl.servo_ctrl(arm.kp, arm.kv, q_ref, qd_ref, bias, LOCKED_JOINT, s.q_locked)
@@ -312,7 +332,7 @@ def _bad_obs(arm: Arm, state: ArmState) -> ArmObs:
     n = arm.spec.n_substeps
     nan = np.full(3, np.nan)
     return ArmObs(np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan), nan, nan.copy(),
-                  np.zeros((), bool), np.array(-1, np.int32), np.ones((), bool))
+                  np.zeros((), bool), np.array(-1, np.int32), np.ones((), bool), np.array(np.nan))
 
 
 _SCRATCH: dict[int, tuple[mujoco.MjModel, mujoco.MjData]] = {}
@@ -328,6 +348,20 @@ def _scratch(m: mujoco.MjModel) -> mujoco.MjData:
 
 def step_native(arm: Arm, state: ArmState, counts: np.ndarray, forces: np.ndarray) -> tuple[ArmState, ArmObs]:
     """C MuJoCo control step with explicit vibration forces f[n_sub, 3] (see `step`)."""
+    return _step_native(arm, state, lambda: _actor_command(arm, state, counts), forces)
+
+
+def step_native_velocity(arm: Arm, state: ArmState, v: np.ndarray, forces: np.ndarray) -> tuple[ArmState, ArmObs]:
+    """C MuJoCo control step driven by a tip velocity v f[3] (m/s, world) instead of actor spikes.
+
+    The insertion search's step: the target's z floor is the hole floor (`insertion.depth`), not
+    `controller.target_z_min`; the spike window is left as it was.
+    """
+    return _step_native(arm, state, lambda: _velocity_command(arm, state, np.asarray(v, float)), forces)
+
+
+def _step_native(arm: Arm, state: ArmState, command, forces: np.ndarray) -> tuple[ArmState, ArmObs]:
+    """One C MuJoCo control step; `command()` gives (v, x_des, counts buffer)."""
     s, m = arm.spec, arm.mj_model
     d = _scratch(m)
     if bool(state.bad):
@@ -347,7 +381,7 @@ def step_native(arm: Arm, state: ArmState, counts: np.ndarray, forces: np.ndarra
         mujoco.mj_forward(m, d)
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
         mujoco.mj_jacSite(m, d, jacp, jacr, s.tip_site)
-        ctrl, x_des, buf = _control(arm, state, counts, d.qpos.copy(), d.site_xpos[s.tip_site].copy(),
+        ctrl, x_des, buf = _control(arm, state, command(), d.qpos.copy(), d.site_xpos[s.tip_site].copy(),
                                     d.site_xmat[s.tip_site].reshape(3, 3).copy(), jacp, jacr, d.qfrc_bias.copy())
         ok = bool(np.isfinite(ctrl).all())
     if ok:
@@ -372,7 +406,7 @@ def step_native(arm: Arm, state: ArmState, counts: np.ndarray, forces: np.ndarra
     new = ArmState(d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy(), np.array(d.time), x_des, buf,
                    np.array(bool(state.contact) or contact), np.zeros((), bool))
     return new, ArmObs(cam_pos, cam_mat, tip, ft_rel[-1], np.array(contact), np.asarray(sock, np.int32),
-                       np.zeros((), bool))
+                       np.zeros((), bool), np.array(-ft_rel[:, 2].min()))
 
 
 def step_mjx(arm: Arm, state: ArmState, counts: jax.Array, forces: jax.Array) -> tuple[ArmState, ArmObs]:
@@ -390,7 +424,8 @@ def step_mjx(arm: Arm, state: ArmState, counts: jax.Array, forces: jax.Array) ->
     d = mjx.forward(m, d)
     x = d.site_xpos[s.tip_site]
     jacp, jacr = mjx.jac(m, d, x, s.tip_body)
-    ctrl, x_des, buf = _control(arm, state, counts, d.qpos, x, d.site_xmat[s.tip_site], jacp.T, jacr.T, d.qfrc_bias)
+    ctrl, x_des, buf = _control(arm, state, _actor_command(arm, state, counts), d.qpos, x, d.site_xmat[s.tip_site],
+                                jacp.T, jacr.T, d.qfrc_bias)
     d = d.replace(ctrl=ctrl)
 
     def sub(d, f):
@@ -411,5 +446,6 @@ def step_mjx(arm: Arm, state: ArmState, counts: jax.Array, forces: jax.Array) ->
                    keep(state.time, d.time), keep(state.x_des, x_des), keep(state.counts, buf),
                    jnp.asarray(state.contact) | touch, bad)
     nan = lambda a: jnp.where(bad, jnp.nan, a)
-    return new, ArmObs(nan(cam_pos), nan(cam_mat), nan(tip), nan(ft[-1] - jnp.asarray(arm.ft_baseline)),
-                       touch, sock, bad)
+    ft_rel = ft - jnp.asarray(arm.ft_baseline)
+    return new, ArmObs(nan(cam_pos), nan(cam_mat), nan(tip), nan(ft_rel[-1]), touch, sock, bad,
+                       nan(-ft_rel[:, 2].min()))

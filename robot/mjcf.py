@@ -21,6 +21,7 @@ import numpy as np
 
 from neurojax.engine.config import choices, rng
 from robot.camera import RigConfig
+from robot.insertion import InsertionConfig, check_holes, hole_rects, slab_boxes
 from robot.socketboard import SOCKETS, SceneConfig, socket_opening_mm
 
 N_JOINTS = 7
@@ -245,15 +246,43 @@ def _joint_offsets(arm: ArmConfig) -> list[float]:
 _AXES = ("0 0 1", "0 1 0", "0 0 1", "0 -1 0", "0 0 1", "0 1 0", "0 0 1")
 
 
+def plug_footprint(tool: ToolConfig) -> tuple[float, float]:
+    """The plug's section (m) along world x, y at the home orientation (peg body x = world -x, y = world y)."""
+    return tool.plug_size[1], tool.plug_size[0]
+
+
+def board_holes(board: BoardConfig, tool: ToolConfig, ins: InsertionConfig) -> np.ndarray:
+    """The socket holes (cx, cy, sx, sy) f64[4, 4], world m, SOCKETS order; ValueError if they overlap."""
+    holes = hole_rects(socket_rects(board), plug_footprint(tool), ins)
+    check_holes(holes, board.size, board.centre, ins)
+    return holes
+
+
+def _holed_board(board: BoardConfig, tool: ToolConfig, ins: InsertionConfig) -> list[str]:
+    """Collision top with the socket holes: boxes from z = -depth to 0 around them, a floor plane at -depth."""
+    holes = board_holes(board, tool, ins)
+    hz = ins.depth / 2
+    fr = f'friction="{ins.friction:.6g} 0.005 0.0001"'
+    out = [f'    <geom name="hole_floor" type="plane" pos="{_f(*board.centre, -ins.depth)}" '
+           f'size="{_f(ins.table_half, ins.table_half, 0.01)}" contype="0" conaffinity="1" group="3" {fr} rgba="0 0 0 0"/>']
+    for k, (x0, x1, y0, y1) in enumerate(slab_boxes(holes, board.centre, ins.table_half)):
+        out.append(f'    <geom name="top_{k}" type="box" pos="{_f((x0 + x1) / 2, (y0 + y1) / 2, -hz)}" '
+                   f'size="{_f((x1 - x0) / 2, (y1 - y0) / 2, hz)}" contype="0" conaffinity="1" group="3" {fr} '
+                   f'rgba="0 0 0 0"/>')
+    return out
+
+
 def build_xml(arm: ArmConfig, tool: ToolConfig, cam: CameraConfig, board: BoardConfig,
-              phys: PhysicsConfig, kp: tuple[float, ...], kv: tuple[float, ...]) -> str:
+              phys: PhysicsConfig, kp: tuple[float, ...], kv: tuple[float, ...],
+              ins: InsertionConfig = InsertionConfig()) -> str:
     """The MJCF model as a string.
 
     Joint actuators are affine PD servos `tau = kp*ctrl - kp*q - kv*qdot` (the damping term is
     integrated implicitly with `implicitfast`), clipped to the data-sheet torque limits; the
     controller feeds gravity compensation and velocity feed-forward through `ctrl`. Joint 3 is
     held by an equality constraint at `arm.locked_joint_deg`. Only the peg and plug collide, and
-    only with the board plane and the socket rims.
+    only with the board plane and the socket rims; with `ins.enabled` the plane gives way to a top
+    of boxes with the socket holes cut out (`_holed_board`) and the rims surround the holes.
     """
     check_config(arm, tool, cam, board, HomeConfig())
     offs = _joint_offsets(arm)
@@ -280,6 +309,7 @@ def build_xml(arm: ArmConfig, tool: ToolConfig, cam: CameraConfig, board: BoardC
     hx, hy, hz = (s / 2 for s in tool.camera_housing)
     lens = fz + tool.lens_depth
     px, py, pz = (s / 2 for s in tool.plug_size)
+    pf = f' friction="{ins.friction:.6g} 0.005 0.0001"' if ins.enabled else ""
     # home flange frame is Ry(pi) in world: flange +y = world +y; the camera site frame is rotated by
     # pi about y from the flange so at home it is aligned with the world (looks along world -z).
     body_xml.append(
@@ -297,9 +327,9 @@ def build_xml(arm: ArmConfig, tool: ToolConfig, cam: CameraConfig, board: BoardC
         f'{pad}<body name="peg" pos="0 0 {peg0:.6g}">\n'
         f'{pad}  <site name="ft" size="0.004"/>\n'
         f'{pad}  <geom name="peg_shaft" type="capsule" fromto="0 0 {tool.peg_radius:.6g} 0 0 {tool.peg_length:.6g}" '
-        f'size="{tool.peg_radius:.6g}" mass="{tool.peg_mass:.6g}" contype="1" conaffinity="0" rgba="0.8 0.8 0.8 1"/>\n'
+        f'size="{tool.peg_radius:.6g}" mass="{tool.peg_mass:.6g}" contype="1" conaffinity="0"{pf} rgba="0.8 0.8 0.8 1"/>\n'
         f'{pad}  <geom name="plug" type="box" pos="0 0 {tool.peg_length + pz:.6g}" size="{_f(py, px, pz)}" '
-        f'mass="{max(tool.plug_mass, 1e-4):.6g}" contype="1" conaffinity="0" rgba="0.3 0.6 0.9 1"/>\n'
+        f'mass="{max(tool.plug_mass, 1e-4):.6g}" contype="1" conaffinity="0"{pf} rgba="0.3 0.6 0.9 1"/>\n'
         f'{pad}  <site name="tip" pos="0 0 {tool.peg_length + tool.plug_size[2]:.6g}" size="0.002"/>\n'
         f'{pad}</body>')
     for i in reversed(range(N_JOINTS)):
@@ -312,10 +342,11 @@ def build_xml(arm: ArmConfig, tool: ToolConfig, cam: CameraConfig, board: BoardC
     cx, cy = board.centre
     rims = []
     rw, rh = board.rim_width, board.rim_height
+    holes = board_holes(board, tool, ins) if ins.enabled else None
     for s in board.sockets:
-        # perimeter: four capsules along the opening's edges, centred in the board plane so they
-        # stand rim_height proud of it (capsules keep MJX collision cheap: no box-box pairs)
-        w, h = s.size
+        w, h = holes[SOCKETS.index(s.kind), 2:] if ins.enabled else s.size
+        # perimeter: four capsules along the opening's (or hole's) edges, centred in the board plane so
+        # they stand rim_height proud of it (capsules keep MJX collision cheap: no box-box pairs)
         r = rh
         a, b = w / 2 + rw / 2, h / 2 + rw / 2
         segs = [((-a, b), (a, b)), ((-a, -b), (a, -b)), ((-a, -b), (-a, b)), ((a, -b), (a, b))]
@@ -325,6 +356,9 @@ def build_xml(arm: ArmConfig, tool: ToolConfig, cam: CameraConfig, board: BoardC
                         f'contype="0" conaffinity="1" rgba="1 1 1 1"/>')
         rims.append(f'    <geom name="hole_{s.kind}" type="box" pos="{_f(s.x, s.y, 1e-4)}" '
                     f'size="{_f(w / 2, h / 2, 1e-4)}" contype="0" conaffinity="0" rgba="0.05 0.05 0.05 1"/>')
+    top = "\n".join(_holed_board(board, tool, ins)) if ins.enabled else (
+        f'    <geom name="board_plane" type="plane" pos="{_f(cx, cy, 0)}" size="{_f(bx / 2, by / 2, 0.01)}"\n'
+        f'          contype="0" conaffinity="1" group="3" rgba="0 0 0 0"/>')
     lims = "\n".join(
         f'    <general name="a{i + 1}" joint="j{i + 1}" gainprm="{kp[i]:.6g}" '
         f'biastype="affine" biasprm="0 {-kp[i]:.6g} {-kv[i]:.6g}" forcelimited="true" '
@@ -342,8 +376,7 @@ def build_xml(arm: ArmConfig, tool: ToolConfig, cam: CameraConfig, board: BoardC
   </default>
   <worldbody>
     <light pos="0 0 1.5" dir="0 0 -1"/>
-    <geom name="board_plane" type="plane" pos="{_f(cx, cy, 0)}" size="{_f(bx / 2, by / 2, 0.01)}"
-          contype="0" conaffinity="1" group="3" rgba="0 0 0 0"/>
+{top}
     <geom name="board_plate" type="box" pos="{_f(cx, cy, -board.thickness / 2)}"
           size="{_f(bx / 2, by / 2, board.thickness / 2)}" contype="0" conaffinity="0" rgba="0.5 0.5 0.5 1"/>
 {chr(10).join(rims)}

@@ -1,0 +1,154 @@
+"""Socket holes as collision boxes, and the classical force-feedback insertion search after first contact.
+
+Paper "Insertion": on the real robot a force-torque actor searches a Gaussian of sigma = 4 mm around the
+plug's impact point (70 % inserted within 30 s); the real board's sockets are idealized with 2 mm
+tolerances. Here the same search is a plain policy (no network): hold a bounded downward force and move
+the tip target through search points in xy until the tip is `insert_depth` below the board surface inside
+the target's hole. Host-side numpy (native backend). Geometry and policy numbers: `[insertion]` of
+configs/robot.toml, docs/robot.md "Insertion".
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import numpy as np
+
+from neurojax.engine.config import choices, rng
+
+
+@dataclasses.dataclass(frozen=True)
+class InsertionConfig:
+    """Socket holes (collision) and the search policy; SI units. `enabled = false` leaves the model as without it."""
+    enabled: bool = False
+    # hole outline: "socket" = each socket's opening (bounding box of its hull) grown by `clearance`
+    # per side; "plug" = the plug's footprint grown by `clearance` at every socket (the paper's
+    # idealized real board, where any socket takes the RJ45 plug)
+    opening: str = dataclasses.field(default="socket", metadata=choices("socket", "plug"))
+    clearance: float = dataclasses.field(default=0.002, metadata=rng(0.0, 0.02))  # m per side
+    depth: float = dataclasses.field(default=0.015, metadata=rng(0.002, 0.1))     # m, hole floor below z = 0
+    table_half: float = dataclasses.field(default=0.2, metadata=rng(0.06, 2.0))   # m, half-size of the holed top
+    friction: float = dataclasses.field(default=0.5, metadata=rng(0.0, 5.0))      # plug, shaft and board
+    # search (after the first contact)
+    search: str = dataclasses.field(default="gaussian", metadata=choices("gaussian", "spiral"))
+    sigma: float = dataclasses.field(default=0.004, metadata=rng(0.0, 0.05))      # m, gaussian search std
+    dwell: float = dataclasses.field(default=1.0, metadata=rng(0.02, 30.0))       # s per gaussian point
+    spiral_pitch: float = dataclasses.field(default=0.001, metadata=rng(1e-4, 0.02))  # m per turn
+    spiral_step: float = dataclasses.field(default=0.0005, metadata=rng(1e-4, 0.01))  # m between spiral points
+    n_points: int = dataclasses.field(default=64, metadata=rng(1, 100000))
+    speed_xy: float = dataclasses.field(default=0.005, metadata=rng(0.0, 0.1))    # m/s, target speed in xy
+    speed_z: float = dataclasses.field(default=0.005, metadata=rng(0.0, 0.1))     # m/s, target speed in z
+    max_force: float = dataclasses.field(default=10.0, metadata=rng(0.0, 1000.0))  # N, -z push never above
+    target_force: float = dataclasses.field(default=3.0, metadata=rng(0.0, 1000.0))  # N, push held
+    force_gain: float = dataclasses.field(default=0.001, metadata=rng(0.0, 1.0))  # m/s per N of force error
+    engage_depth: float = dataclasses.field(default=0.001, metadata=rng(0.0, 0.05))  # m: below, xy is held
+    insert_depth: float = dataclasses.field(default=0.005, metadata=rng(0.0, 0.1))   # m below z = 0: inserted
+
+
+# ------------------------------------------------------------------------------------- geometry
+def hole_rects(openings: np.ndarray, plug_xy: tuple[float, float], cfg: InsertionConfig) -> np.ndarray:
+    """Holes in SOCKETS order, f64[4, 4] rows (cx, cy, sx, sy), world m, from the openings' rows of the same form.
+
+    `plug_xy`: the plug's footprint (m) along world x, y at the home orientation.
+    """
+    r = np.array(openings, float)
+    if cfg.opening == "plug":
+        r[:, 2:] = plug_xy
+    r[:, 2:] += 2 * cfg.clearance
+    return r
+
+
+def check_holes(holes: np.ndarray, board_size, board_centre, cfg: InsertionConfig) -> None:
+    """Raise ValueError if two holes overlap or one leaves the board."""
+    lo, hi = holes[:, :2] - holes[:, 2:] / 2, holes[:, :2] + holes[:, 2:] / 2
+    b_lo = np.asarray(board_centre) - np.asarray(board_size) / 2
+    b_hi = np.asarray(board_centre) + np.asarray(board_size) / 2
+    if (lo < b_lo).any() or (hi > b_hi).any():
+        raise ValueError(f"insertion.clearance = {cfg.clearance} m puts a socket hole past the board's edge")
+    for i in range(len(holes)):
+        for j in range(i + 1, len(holes)):
+            if (lo[i] < hi[j]).all() and (lo[j] < hi[i]).all():
+                raise ValueError(f"insertion.clearance = {cfg.clearance} m makes socket holes {i} and {j} overlap")
+
+
+def _gaps(lo: float, hi: float, cuts: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The parts of [lo, hi] outside the (sorted, disjoint) intervals `cuts`."""
+    out, a = [], lo
+    for c0, c1 in sorted(cuts):
+        if c0 > a:
+            out.append((a, c0))
+        a = max(a, c1)
+    return out + ([(a, hi)] if hi > a else [])
+
+
+def slab_boxes(holes: np.ndarray, centre, half: float) -> list[tuple[float, float, float, float]]:
+    """Axis-aligned boxes (x0, x1, y0, y1), m, tiling the square of half-size `half` around `centre` minus the holes.
+
+    Columns between consecutive hole x-edges, each split in y around the holes that span it.
+    """
+    cx, cy = centre
+    lo, hi = holes[:, :2] - holes[:, 2:] / 2, holes[:, :2] + holes[:, 2:] / 2
+    xs = sorted({cx - half, cx + half, *lo[:, 0], *hi[:, 0]})
+    boxes = []
+    for x0, x1 in zip(xs[:-1], xs[1:]):
+        mid = (x0 + x1) / 2
+        cuts = [(lo[k, 1], hi[k, 1]) for k in range(len(holes)) if lo[k, 0] < mid < hi[k, 0]]
+        boxes += [(x0, x1, y0, y1) for y0, y1 in _gaps(cy - half, cy + half, cuts)]
+    return boxes
+
+
+# ------------------------------------------------------------------------------------- search
+class SearchState(NamedTuple):
+    """One insertion search: where it started and the xy points it visits (world m)."""
+    centre: np.ndarray   # f64[2] impact point (tip xy at the first contact)
+    points: np.ndarray   # f64[K, 2] search points, visited in order
+    period: float        # s spent per point
+
+
+def search_init(cfg: InsertionConfig, impact_xy, rng_: np.random.Generator) -> SearchState:
+    """The search points around the impact point: the point itself, then gaussian samples (std `sigma`)
+    each held `dwell` s, or an Archimedean spiral (`spiral_pitch` per turn) at `spiral_step` spacing."""
+    c = np.asarray(impact_xy, float)[:2]
+    n = cfg.n_points
+    if cfg.search == "gaussian":
+        pts = c + cfg.sigma * rng_.standard_normal((n, 2))
+        pts[0] = c
+        return SearchState(c, pts, cfg.dwell)
+    # arc length of r = b theta (b = pitch / 2 pi) is ~ b theta^2 / 2: equal arc steps at theta_k = sqrt(2 s k / b)
+    b = cfg.spiral_pitch / (2 * np.pi)
+    th = np.sqrt(2 * cfg.spiral_step * np.arange(n) / b)
+    pts = c + (b * th)[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+    return SearchState(c, pts, cfg.spiral_step / max(cfg.speed_xy, 1e-9))
+
+
+def push_force(ft_force) -> float:
+    """Downward push (N) of the plug on the board from the FT reading (world, baseline removed): -F_z."""
+    return float(-np.asarray(ft_force)[2])
+
+
+def search_action(cfg: InsertionConfig, s: SearchState, tip, ft_force, x_des, t: float, dt: float) -> np.ndarray:
+    """Tip velocity command (m/s, world f64[3]) of the search at time t (s since the first contact), control period dt.
+
+    z: admittance on the FT push, v_z = force_gain (target_force - push) downward, limited to
+    `speed_z`, and always upward once the push exceeds `max_force`. xy: the target moves toward the
+    current search point at up to `speed_xy` (never past it in one step); once the tip is `engage_depth` below the surface
+    (entering a hole) xy holds and only z acts.
+    """
+    push = push_force(ft_force)
+    vz = -np.clip(cfg.force_gain * (cfg.target_force - push), -cfg.speed_z, cfg.speed_z)
+    if push > cfg.max_force:
+        vz = cfg.speed_z
+    k = min(int(t / s.period), len(s.points) - 1)
+    d = s.points[k] - np.asarray(x_des, float)[:2]
+    dist = float(np.hypot(*d))
+    step = min(cfg.speed_xy, dist / dt) if dist > 0 else 0.0
+    vxy = d / dist * step if dist > 0 else np.zeros(2)
+    if float(np.asarray(tip)[2]) < -cfg.engage_depth:
+        vxy = np.zeros(2)
+    return np.array([vxy[0], vxy[1], vz])
+
+
+def inserted(cfg: InsertionConfig, hole, tip) -> bool:
+    """Whether the tip is `insert_depth` below the board surface inside `hole` (cx, cy, sx, sy)."""
+    h, p = np.asarray(hole, float), np.asarray(tip, float)
+    return bool(p[2] < -cfg.insert_depth and (np.abs(p[:2] - h[:2]) <= h[2:] / 2).all())

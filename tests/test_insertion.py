@@ -1,0 +1,121 @@
+"""Socket holes (collision) and the classical insertion search: geometry, stability, insert / no insert, force limit."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robot import arm as A
+from robot import insert as I
+from robot import insertion as ins
+from robot.socketboard import SOCKETS
+
+ETH = SOCKETS.index("ethernet")
+SEED = 424242  # development seed (< 1,000,000) of the reset noise and the search points
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return A.make_arm(A.load_config(overrides=["insertion.enabled=true"]))
+
+
+def _still(k):
+    return np.zeros((10, 3))
+
+
+def _hold(arm, xy, z, steps):
+    """Drive the tip target to (xy, z) at up to 5 cm/s from a reset and hold it; returns the tips, pushes, bad flags."""
+    s = A.reset(arm, np.random.default_rng(SEED))
+    tips, push, bad = [], [], []
+    goal = np.array([*xy, z])
+    for _ in range(steps):
+        v = np.clip((goal - s.x_des) / arm.spec.control_dt, -0.05, 0.05)
+        s, o = A.step_native_velocity(arm, s, v, _still(0))
+        tips.append(o.tip_pos)
+        push.append(float(o.push_max))
+        bad.append(bool(o.bad))
+    return np.array(tips), np.array(push), np.array(bad)
+
+
+def test_disabled_model_has_the_board_plane_and_no_holes():
+    arm = A.make_arm(A.load_config())
+    assert 'name="board_plane"' in arm.xml and "top_0" not in arm.xml and arm.spec.holes == ()
+
+
+def test_holes_are_the_openings_plus_clearance_and_the_top_tiles_the_rest(arm):
+    c = arm.spec.insertion
+    holes = np.array(arm.spec.holes)
+    np.testing.assert_allclose(holes[:, :2], np.asarray(arm.socket_rects)[:, :2])
+    np.testing.assert_allclose(holes[:, 2:], np.asarray(arm.socket_rects)[:, 2:] + 2 * c.clearance)
+    boxes = np.array(ins.slab_boxes(holes, (0.0, 0.0), c.table_half))
+    area = ((boxes[:, 1] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 2])).sum()
+    assert area == pytest.approx((2 * c.table_half) ** 2 - (holes[:, 2] * holes[:, 3]).sum(), rel=1e-12)
+    centre = (boxes[:, [0, 2]] + boxes[:, [1, 3]]) / 2
+    for h in holes:  # no box covers a hole's centre
+        assert not ((np.abs(centre - h[:2]) < (boxes[:, [1, 3]] - boxes[:, [0, 2]]) / 2).all(axis=1)).any()
+    plug = A.make_arm(A.load_config(overrides=["insertion.enabled=true", 'insertion.opening="plug"']))
+    np.testing.assert_allclose(np.array(plug.spec.holes)[:, 2:], [[0.0138 + 0.004, 0.0117 + 0.004]] * 4)
+    with pytest.raises(ValueError, match="clearance"):
+        A.make_arm(A.load_config(overrides=["insertion.enabled=true", "insertion.clearance=0.015"]))
+
+
+def test_aligned_plug_drops_to_the_hole_floor_and_flat_board_holds_it(arm):
+    hole = np.array(arm.spec.holes[ETH])
+    depth = arm.spec.insertion.depth
+    tips, push, bad = _hold(arm, hole[:2], -depth, 300)           # push the target to the floor depth
+    assert not bad.any() and np.isfinite(tips).all()
+    assert tips[-1, 2] == pytest.approx(-depth, abs=5e-4)          # reaches the hole's bottom
+    below = tips[:, 2] < 0                                         # wherever it is below the surface: inside
+    assert (np.abs(tips[below, :2] - hole[:2]) < hole[2:] / 2).all()
+    tips, push, bad = _hold(arm, hole[:2] + [0.0, -0.020], -depth, 300)  # flat board, pressed 15 mm "into" it
+    assert not bad.any() and np.isfinite(tips).all()
+    assert tips[:, 2].min() > -5e-4                                # no tunnelling through the top
+    assert push[-1] > 20.0                                         # it really pushes
+
+
+def test_search_inserts_from_a_few_mm_off(arm):
+    hole = np.array(arm.spec.holes[ETH])
+    c = arm.spec.insertion
+    for k, off in enumerate(([0.002, 0.0], [-0.003, 0.0], [0.002, 0.002])):
+        rng = np.random.default_rng(SEED + k)
+        s, o = I.descend_to_contact(arm, A.reset(arm, rng), hole[:2] + off, 0.005, 3000, _still)
+        assert bool(o.contact) and o.tip_pos[2] > 0.0                # landed on the edge, not in the hole
+        r = I.run_insertion(arm, s, o, ETH, 30.0, rng, _still)
+        assert r.inserted and 0 < r.time_s <= 30.0 and not r.bad, (off, r.time_s)
+        assert r.peak_force_n <= c.max_force, r.peak_force_n
+        assert r.tip[-1, 2] < -c.insert_depth
+
+
+def test_far_off_does_not_insert_and_never_exceeds_the_force_limit(arm):
+    hole = np.array(arm.spec.holes[ETH])
+    rng = np.random.default_rng(SEED)
+    s, o = I.descend_to_contact(arm, A.reset(arm, rng), hole[:2] + [0.0, -0.020], 0.005, 3000, _still)
+    r = I.run_insertion(arm, s, o, ETH, 30.0, rng, _still)
+    assert not r.inserted and np.isnan(r.time_s) and not r.bad
+    assert len(r.tip) == 1500 and r.tip[:, 2].min() > -5e-4
+    assert 0.5 * arm.spec.insertion.target_force < r.peak_force_n <= arm.spec.insertion.max_force
+
+
+def test_search_action_force_rules():
+    c = ins.InsertionConfig(enabled=True)
+    s = ins.SearchState(np.zeros(2), np.array([[0.001, 0.0]]), 1.0)
+    free = ins.search_action(c, s, np.array([0, 0, 0.01]), np.zeros(3), np.zeros(3), 0.0, 0.02)
+    assert free[2] == pytest.approx(-min(c.force_gain * c.target_force, c.speed_z))  # descends in free space
+    assert free[0] == pytest.approx(min(c.speed_xy, 0.001 / 0.02)) and free[1] == 0.0
+    hard = ins.search_action(c, s, np.array([0, 0, 0.0]), np.array([0, 0, -(c.max_force + 1)]), np.zeros(3), 0.0, 0.02)
+    assert hard[2] == c.speed_z                                                   # over the limit: up
+    deep = ins.search_action(c, s, np.array([0, 0, -0.002]), np.zeros(3), np.zeros(3), 0.0, 0.02)
+    assert deep[0] == deep[1] == 0.0                                              # in a hole: xy holds
+    spiral = ins.search_init(ins.InsertionConfig(search="spiral"), [0.01, 0.02], np.random.default_rng(0))
+    steps = np.linalg.norm(np.diff(spiral.points, axis=0), axis=1)
+    assert np.allclose(spiral.points[0], [0.01, 0.02]) and steps[5:].max() < 1.5 * 0.0005
+
+
+def test_mjx_compiles_the_holed_model():
+    """The holed model is MJX-supported (boxes, planes, capsules) and MJX kinematics agree at home."""
+    import jax.numpy as jnp
+    from mujoco import mjx
+    arm = A.make_arm(A.load_config(overrides=["insertion.enabled=true", 'backend="mjx"']))
+    assert arm.mjx_model.ngeom == arm.mj_model.ngeom
+    d = mjx.kinematics(arm.mjx_model, mjx.make_data(arm.mjx_model).replace(qpos=jnp.asarray(arm.home_q)))
+    np.testing.assert_allclose(np.asarray(d.site_xpos[arm.spec.tip_site]),
+                               A.forward_kinematics(arm, arm.home_q).tip_pos, atol=1e-5)

@@ -14,7 +14,8 @@ class InsertionResult(NamedTuple):
     """One insertion search."""
     inserted: bool
     time_s: float          # s from the first contact to insertion (NaN if not inserted)
-    peak_force_n: float    # N, largest downward push over the search's physics substeps (the impact step excluded)
+    peak_force_n: float    # N, largest downward push over the search's substeps after its first step
+    impact_force_n: float  # N, largest push of the contact step and the first search step (the approach's impact)
     bad: bool              # the physics went bad during the search
     tip: np.ndarray        # f64[T, 3] tip after each control step (m, world)
 
@@ -24,27 +25,32 @@ def run_insertion(arm: rarm.Arm, state: rarm.ArmState, obs: rarm.ArmObs, target:
     """Search from the contact step's `state` and `obs` for at most `seconds`; stops once inserted.
 
     Args: target: socket index (SOCKETS order) whose hole counts; rng: the gaussian search points'
-    generator; forces(k): vibration forces f[n_sub, 3] of the k-th search step.
+    generator; forces(k): vibration forces f[n_sub, 3] of the k-th search step. The force limit is
+    the search's: the approach's impact (contact step and the first search step, while the servo's
+    momentum decays) is reported apart, as `impact_force_n`.
     """
     cfg, dt = arm.spec.insertion, arm.spec.control_dt
     if not cfg.enabled:
         raise ValueError("insertion needs the socket holes: set insertion.enabled = true in the robot config")
     hole = np.asarray(arm.spec.holes[target])
     search = ins.search_init(cfg, obs.tip_pos, rng)
-    peak = 0.0
+    peak, impact = 0.0, float(obs.push_max)
     tips = []
     for k in range(int(round(seconds / dt))):
         if ins.inserted(cfg, hole, obs.tip_pos):
-            return InsertionResult(True, k * dt, peak, False, np.array(tips).reshape(-1, 3))
-        v = ins.search_action(cfg, search, obs.tip_pos, obs.ft_force, state.x_des, k * dt, dt)
+            return InsertionResult(True, k * dt, peak, impact, False, np.array(tips).reshape(-1, 3))
+        v = ins.search_action(cfg, search, obs.tip_pos, obs.push_max, state.x_des, k * dt, dt)
         state, obs = rarm.step_native_velocity(arm, state, v, forces(k))
         if bool(obs.bad):
-            return InsertionResult(False, float("nan"), peak, True, np.array(tips).reshape(-1, 3))
-        peak = max(peak, float(obs.push_max))
+            return InsertionResult(False, float("nan"), peak, impact, True, np.array(tips).reshape(-1, 3))
+        if k == 0:
+            impact = max(impact, float(obs.push_max))
+        else:
+            peak = max(peak, float(obs.push_max))
         tips.append(np.asarray(obs.tip_pos, float).copy())
     done = ins.inserted(cfg, hole, obs.tip_pos)
     n = len(tips)
-    return InsertionResult(done, n * dt if done else float("nan"), peak, False, np.array(tips).reshape(-1, 3))
+    return InsertionResult(done, n * dt if done else float("nan"), peak, impact, False, np.array(tips).reshape(-1, 3))
 
 
 def descend_to_contact(arm: rarm.Arm, state: rarm.ArmState, xy, speed: float, max_steps: int,

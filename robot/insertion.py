@@ -43,6 +43,9 @@ class InsertionConfig:
     force_gain: float = dataclasses.field(default=0.001, metadata=rng(0.0, 1.0))  # m/s per N of force error
     engage_depth: float = dataclasses.field(default=0.001, metadata=rng(0.0, 0.05))  # m: below, xy is held
     insert_depth: float = dataclasses.field(default=0.005, metadata=rng(0.0, 0.1))   # m below z = 0: inserted
+    # keep the trial's camera vibration forces during the search; off by default: the search uses only
+    # the FT sensor, and the white forces (redrawn every 2 ms) make the plug chatter, with ~10 N spikes
+    vibrate: bool = False
 
 
 # ------------------------------------------------------------------------------------- geometry
@@ -121,23 +124,20 @@ def search_init(cfg: InsertionConfig, impact_xy, rng_: np.random.Generator) -> S
     return SearchState(c, pts, cfg.spiral_step / max(cfg.speed_xy, 1e-9))
 
 
-def push_force(ft_force) -> float:
-    """Downward push (N) of the plug on the board from the FT reading (world, baseline removed): -F_z."""
-    return float(-np.asarray(ft_force)[2])
-
-
-def search_action(cfg: InsertionConfig, s: SearchState, tip, ft_force, x_des, t: float, dt: float) -> np.ndarray:
+def search_action(cfg: InsertionConfig, s: SearchState, tip, push: float, x_des, t: float, dt: float) -> np.ndarray:
     """Tip velocity command (m/s, world f64[3]) of the search at time t (s since the first contact), control period dt.
 
-    z: admittance on the FT push, v_z = force_gain (target_force - push) downward, limited to
-    `speed_z`, and always upward once the push exceeds `max_force`. xy: the target moves toward the
+    push: the step's largest downward FT force (N, `ArmObs.push_max`: the peak, not the last reading,
+    since sliding contact makes the force jump within a step).
+    z: admittance on the push, v_z = force_gain (target_force - push) downward, limited to
+    `speed_z`; once the push exceeds `max_force` the target rises at least to the tip's height. xy: the target moves toward the
     current search point at up to `speed_xy` (never past it in one step); once the tip is `engage_depth` below the surface
     (entering a hole) xy holds and only z acts.
     """
-    push = push_force(ft_force)
+    push = float(push)
     vz = -np.clip(cfg.force_gain * (cfg.target_force - push), -cfg.speed_z, cfg.speed_z)
     if push > cfg.max_force:
-        vz = cfg.speed_z
+        vz = max(cfg.speed_z, (float(np.asarray(tip)[2]) - float(np.asarray(x_des)[2])) / dt)
     k = min(int(t / s.period), len(s.points) - 1)
     d = s.points[k] - np.asarray(x_des, float)[:2]
     dist = float(np.hypot(*d))

@@ -98,12 +98,14 @@ def test_far_off_does_not_insert_and_never_exceeds_the_force_limit(arm):
 def test_search_action_force_rules():
     c = ins.InsertionConfig(enabled=True)
     s = ins.SearchState(np.zeros(2), np.array([[0.001, 0.0]]), 1.0)
-    free = ins.search_action(c, s, np.array([0, 0, 0.01]), np.zeros(3), np.zeros(3), 0.0, 0.02)
+    free = ins.search_action(c, s, np.array([0, 0, 0.01]), 0.0, np.zeros(3), 0.0, 0.02)
     assert free[2] == pytest.approx(-min(c.force_gain * c.target_force, c.speed_z))  # descends in free space
     assert free[0] == pytest.approx(min(c.speed_xy, 0.001 / 0.02)) and free[1] == 0.0
-    hard = ins.search_action(c, s, np.array([0, 0, 0.0]), np.array([0, 0, -(c.max_force + 1)]), np.zeros(3), 0.0, 0.02)
+    hard = ins.search_action(c, s, np.array([0, 0, 0.0]), c.max_force + 1, np.zeros(3), 0.0, 0.02)
     assert hard[2] == c.speed_z                                                   # over the limit: up
-    deep = ins.search_action(c, s, np.array([0, 0, -0.002]), np.zeros(3), np.zeros(3), 0.0, 0.02)
+    sunk = ins.search_action(c, s, np.zeros(3), c.max_force + 1, np.array([0, 0, -0.002]), 0.0, 0.02)
+    assert sunk[2] == pytest.approx(0.002 / 0.02)                                 # target back to the tip
+    deep = ins.search_action(c, s, np.array([0, 0, -0.002]), 0.0, np.zeros(3), 0.0, 0.02)
     assert deep[0] == deep[1] == 0.0                                              # in a hole: xy holds
     spiral = ins.search_init(ins.InsertionConfig(search="spiral"), [0.01, 0.02], np.random.default_rng(0))
     steps = np.linalg.norm(np.diff(spiral.points, axis=0), axis=1)

@@ -190,3 +190,32 @@ def test_cli_writes_provenance_and_the_three_rules(tmp_path, capsys):
     assert cli.main(argv + ["--resume"]) == 0
     assert len(json.loads((out / "meta.json").read_text())["resumed"]) == 1
     assert "servo_success_rate_4mm" in capsys.readouterr().out
+
+
+def test_insertion_phase_adds_its_fields_and_keeps_the_servo_record():
+    """--insertion: the forced descent lands on flat board between the sockets, so the search runs its
+    whole time without inserting, under the force limit; the servo fields are those of the holed model's run."""
+    sets = ["nsm.precondition_to_eb2=0", "nsm.eb2_intention.u0=0", "actor.from_eb2=100", "actor.neuron.vth=1",
+            "controller.speed_z=0.05"]
+    lp, _ = cmd.build_env(dataclasses.replace(_args(3.0, sets), insertion_s=2.0))
+    assert lp.arm.spec.insertion.enabled and "top_0" in lp.arm.xml
+    log, ins = trial.run_native_insertion(lp, [0, 1], ["ethernet", "usb"], 2.0)
+    plain = trial.run_native(lp, [0, 1], ["ethernet", "usb"])
+    np.testing.assert_array_equal(log.tip, plain.tip)
+    records = []
+    for i, target in enumerate(["ethernet", "usb"]):
+        rec = {**trial.record(lp, log, i, target), **trial.insertion_record(ins, i), "target": target}
+        assert rec["contact"] and rec["inserted"] is False and np.isnan(rec["insertion_time_s"])
+        assert 0 < rec["peak_force_n"] <= lp.arm.spec.insertion.max_force < rec["impact_force_n"]  # 10x fast descent
+        records.append(rec)
+    s = cmd.summarize(records)
+    assert s["insertion_success_rate"]["value"] == 0.0 and s["insertion_success_rate"]["n"] == 2
+    assert "insertion_success_rate_servo" in s and "insertion_success_rate" in cmd.format_table(s)
+    with pytest.raises(ValueError, match="native"):
+        cmd.build_env(dataclasses.replace(_args(0.2, []), backend="mjx", insertion_s=1.0))
+
+
+def test_without_insertion_records_have_no_insertion_fields(env):
+    log = trial.run_native(env, [0], ["usb"])
+    assert not {"inserted", "insertion_time_s", "peak_force_n", "impact_force_n"} & set(trial.record(env, log, 0, "usb"))
+    assert "insertion_success_rate" not in cmd.summarize([trial.record(env, log, 0, "usb") | {"target": "usb"}])

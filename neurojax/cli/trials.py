@@ -10,6 +10,11 @@ def add_arguments(p) -> None:
     add_trial_arguments(p, Path("runs/trials"))
     p.add_argument("--render", type=int, default=None, metavar="K", help="save trial K as a PNG strip")
     p.add_argument("--no-energy", action="store_true", help="skip the Loihi 2 energy estimate (energy_mj = NaN)")
+    p.add_argument("--insertion", action="store_true",
+                   help="after the first contact, run the classical insertion search (native backend; turns on "
+                        "insertion.enabled, the socket holes; records add inserted, insertion_time_s, peak_force_n)")
+    p.add_argument("--insertion-time", type=float, default=30.0, metavar="SECONDS",
+                   help="with --insertion: search time after the first contact (simulated s)")
 
 
 def add_trial_arguments(p, out: Path) -> None:
@@ -42,7 +47,8 @@ def config_from_args(args):
     from neurojax.experiments.trials import Overrides, TrialsConfig
     return TrialsConfig(backend=args.backend, rig=args.rig, numerics=args.numerics, time_limit_s=args.time_limit,
                         pipeline_config=args.config, robot_config=args.robot_config,
-                        overrides=Overrides.route(args.set))
+                        overrides=Overrides.route(args.set),
+                        insertion_s=args.insertion_time if getattr(args, "insertion", False) else None)
 
 
 def main(args) -> int:
@@ -60,7 +66,9 @@ def main(args) -> int:
     energy = None if args.no_energy else trial.make_energy_model(env.pipe.net)
     meta = {"config": str(args.config), "robot_config": str(args.robot_config), "time_limit_s": args.time_limit,
             "numerics": env.pipe.net.spec.numerics, "energy": energy is not None, **info}
-    records = sweep.run_sweep(chunk_runner(env, energy), items, args.out, chunk_size=args.chunk,
+    if cfg.insertion_s is not None:
+        meta["insertion_time_s"] = cfg.insertion_s
+    records = sweep.run_sweep(chunk_runner(env, energy, insertion_s=cfg.insertion_s), items, args.out, chunk_size=args.chunk,
                               resume=args.resume, key_fields=("trial",), meta=meta, provenance=prov,
                               allow_provenance_change=args.allow_provenance_change)
     summary = summarize(records)

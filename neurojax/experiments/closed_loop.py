@@ -75,12 +75,13 @@ def think_batch(env: Env, net_state, sensor, bin_keys, trem_keys, vib_keys, t, c
     return out + (jax.vmap(lambda k: vibration(env, k, t))(vib_keys),)
 
 
-def run_native(env: Env, seeds, targets, perturb: Callable | None = None) -> StepLog:
+def run_native(env: Env, seeds, targets, perturb: Callable | None = None, on_end: Callable | None = None) -> StepLog:
     """Run a batch of closed-loop trials with C MuJoCo physics (one trial at a time on the host).
 
     Args: seeds: int per trial (all randomness: reset noise, DVS, vibration); targets: socket names.
       perturb: optional `(trial, step, ArmState) -> ArmState` applied before each arm step (tests:
-      inject NaN to check that a bad trial is recorded, not raised).
+      inject NaN to check that a bad trial is recorded, not raised). on_end: optional
+      `(trial, step, ArmState, ArmObs)` called once when a trial ends by contact or bad physics.
     Returns: the batch's `StepLog`.
     """
     arm, B, T = env.arm, len(seeds), env.steps
@@ -121,7 +122,50 @@ def run_native(env: Env, seeds, targets, perturb: Callable | None = None) -> Ste
             log.active[i, t] = True
             if o.contact or o.bad:
                 done[i] = True
+                if on_end is not None:
+                    on_end(i, t, states[i], o)
     return log
+
+
+class InsertionLog(NamedTuple):
+    """The insertion phase of a batch of trials ([B]; NaN / False where a trial had no contact)."""
+    inserted: np.ndarray      # bool[B]
+    time_s: np.ndarray        # f64[B] s from the first contact to insertion
+    peak_force_n: np.ndarray  # f64[B] N, largest downward push during the search (after its first step)
+    impact_force_n: np.ndarray  # f64[B] N, largest push of the contact step and the search's first step
+
+
+def run_native_insertion(env: Env, seeds, targets, seconds: float,
+                         perturb: Callable | None = None) -> tuple[StepLog, InsertionLog]:
+    """`run_native`, then from each trial's first contact the classical insertion search for up to `seconds`.
+
+    The search draws its gaussian points from the trial's seed and runs without the camera vibration
+    forces unless `insertion.vibrate` (then it continues the trial's); docs/robot.md "Insertion".
+    """
+    from robot import insert
+    B = len(seeds)
+    out = InsertionLog(np.zeros(B, bool), np.full(B, np.nan), np.full(B, np.nan), np.full(B, np.nan))
+    vib_keys = jnp.stack([trial_keys(int(s))[3] for s in seeds])
+    index = {name: socketboard.SOCKETS.index(name) for name in set(targets)}
+
+    def search(i, t, state, obs):
+        if bool(obs.bad):
+            return
+        n_sub = env.arm.spec.n_substeps
+        forces = ((lambda k: np.asarray(vibrations(env, vib_keys[i:i + 1], jnp.int32(t + 2 + k))[0], float))
+                  if env.arm.spec.insertion.vibrate else (lambda k: np.zeros((n_sub, 3))))
+        r = insert.run_insertion(env.arm, state, obs, index[targets[i]], seconds,
+                                 np.random.default_rng([int(seeds[i]), 1]), forces)
+        out.inserted[i], out.time_s[i], out.peak_force_n[i] = r.inserted, r.time_s, r.peak_force_n
+        out.impact_force_n[i] = r.impact_force_n
+
+    return run_native(env, seeds, targets, perturb, on_end=search), out
+
+
+def insertion_record(log: InsertionLog, i: int) -> dict:
+    """The insertion fields of trial i's record (docs/trials.md)."""
+    return {"inserted": bool(log.inserted[i]), "insertion_time_s": float(log.time_s[i]),
+            "peak_force_n": float(log.peak_force_n[i]), "impact_force_n": float(log.impact_force_n[i])}
 
 
 # ------------------------------------------------------------------------------ MJX backend

@@ -42,6 +42,7 @@ class TrialsConfig:
     pipeline_config: Path | None = None
     robot_config: Path | None = None
     overrides: Overrides = Overrides()
+    insertion_s: float | None = None   # search after the first contact for up to this long (native; holes on)
 
 
 def pick_backend(name: str) -> str:
@@ -59,9 +60,12 @@ def build_env(cfg: TrialsConfig):
     from robot import arm as rarm
 
     backend = pick_backend(cfg.backend)
+    if cfg.insertion_s is not None and backend != "native":
+        raise ValueError(f"--insertion runs on the native backend only, got backend {backend!r}")
+    robot_set = (*cfg.overrides.robot, "insertion.enabled=true") if cfg.insertion_s is not None else cfg.overrides.robot
     rig_name = cfg.rig if cfg.rig != "auto" else ("cpu" if backend == "native" else "full")
     rig = load_rig(RIGS[rig_name], cfg.overrides.rig)
-    rcfg = rarm.load_config(cfg.robot_config, [f"backend={json.dumps(backend)}", *cfg.overrides.robot])
+    rcfg = rarm.load_config(cfg.robot_config, [f"backend={json.dumps(backend)}", *robot_set])
     arm = rarm.make_arm(rcfg, rig)
     pcfg = load_config(cfg.pipeline_config, list(cfg.overrides.pipeline))
     if not any(s.split("=", 1)[0].strip() == "actor.z_centre" for s in cfg.overrides.pipeline):
@@ -95,13 +99,22 @@ def make_items(n: int, target: str, seed: int, classes) -> list[dict]:
             for k in range(n)]
 
 
-def chunk_runner(env, energy=None, perturb=None):
-    """run_chunk for `sweeps.store.run_sweep`: a list of items -> one record per item (one batch)."""
+def chunk_runner(env, energy=None, perturb=None, insertion_s: float | None = None):
+    """run_chunk for `sweeps.store.run_sweep`: a list of items -> one record per item (one batch).
+
+    With `insertion_s` each trial goes on after its first contact with the insertion search
+    (`closed_loop.run_native_insertion`) and its record gains the insertion fields.
+    """
     from neurojax.experiments import closed_loop as trial
 
     def run_chunk(items):
         seeds, targets = [it["seed"] for it in items], [it["target"] for it in items]
         kw = {"perturb": perturb} if perturb is not None else {}
+        if insertion_s is not None:
+            log, ins = trial.run_native_insertion(env, seeds, targets, insertion_s, **kw)
+            with ThreadPoolExecutor(max(1, min(len(targets), os.cpu_count() or 1))) as pool:
+                return list(pool.map(lambda it: {**trial.record(env, log, *it, energy),
+                                                 **trial.insertion_record(ins, it[0])}, enumerate(targets)))
         if env.arm.spec.backend == "mjx":
             t0 = time.perf_counter()
             kw["progress"] = lambda t, total, ended: print(
@@ -120,6 +133,8 @@ SUCCESS_RULES = {"servo_success_rate": "success", "servo_success_rate_outline": 
 SUMMARY_KEYS = (*SUCCESS_RULES, "classification_accuracy", "mean_offset_mm", "offset_success_mm",
                 "mean_time_to_contact_s")
 EXTRA_KEYS = ("contact_rate", "bad_rate", "energy_mj")
+INSERTION_KEYS = ("insertion_success_rate", "insertion_success_rate_servo", "mean_insertion_time_s",
+                  "peak_force_n")
 
 
 def summarize(records: list[dict]) -> dict:
@@ -139,8 +154,14 @@ def summarize(records: list[dict]) -> dict:
     n = sum(int(r["n_classifications"]) for r in records)
     lo, hi = stats.wilson_ci(k, n) if n >= stats.MIN_N else (float("nan"), float("nan"))
     s["classification_accuracy"] = {"value": k / n if n else float("nan"), "ci95": [lo, hi], "n": n}
+    if records and "inserted" in records[0]:
+        s.update(stats.summarize(records, {
+            "insertion_success_rate": ("rate", "inserted"),
+            "insertion_success_rate_servo": stats.Metric("inserted", "rate", where="success"),
+            "mean_insertion_time_s": stats.Metric("insertion_time_s", "mean", where="inserted"),
+            "peak_force_n": stats.Metric("peak_force_n", "mean", where="contact")}))
     return {"n_trials": len(records), **{key: s[key] for key in SUMMARY_KEYS},
-            **{key: s[key] for key in EXTRA_KEYS},
+            **{key: s[key] for key in EXTRA_KEYS}, **{key: s[key] for key in INSERTION_KEYS if key in s},
             "by_target": stats.summarize(records, rules, by="target"),
             "paper_simulated": PAPER}
 
@@ -150,10 +171,11 @@ def format_table(summary: dict) -> str:
     fmt = {**{key: "{:.0%}" for key in SUCCESS_RULES}, "classification_accuracy": "{:.0%}",
            "mean_offset_mm": "{:.1f} mm", "offset_success_mm": "{:.1f} mm",
            "mean_time_to_contact_s": "{:.1f} s", "contact_rate": "{:.0%}", "bad_rate": "{:.0%}",
-           "energy_mj": "{:.0f} mJ"}
+           "energy_mj": "{:.0f} mJ", "insertion_success_rate": "{:.0%}", "insertion_success_rate_servo": "{:.0%}",
+           "mean_insertion_time_s": "{:.1f} s", "peak_force_n": "{:.1f} N"}
     from neurojax.paper import reference
     ptxt = reference.trials_text()
-    for key in SUMMARY_KEYS + EXTRA_KEYS:
+    for key in SUMMARY_KEYS + EXTRA_KEYS + tuple(k for k in INSERTION_KEYS if k in summary):
         e = summary[key]
         f = fmt[key]
         val = f.format(e["value"]) if e["value"] == e["value"] else "-"

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from robot import arm as A
-from robot import insert as I
+from robot import insertion_phase as I
 from robot import insertion as ins
 from robot.socketboard import SOCKETS
 

@@ -142,7 +142,7 @@ def run_native_insertion(env: Env, seeds, targets, seconds: float,
     The search draws its gaussian points from the trial's seed and runs without the camera vibration
     forces unless `insertion.vibrate` (then it continues the trial's); docs/robot.md "Insertion".
     """
-    from robot import insert
+    from robot import insertion_phase
     B = len(seeds)
     out = InsertionLog(np.zeros(B, bool), np.full(B, np.nan), np.full(B, np.nan), np.full(B, np.nan))
     vib_keys = jnp.stack([trial_keys(int(s))[3] for s in seeds])
@@ -154,7 +154,7 @@ def run_native_insertion(env: Env, seeds, targets, seconds: float,
         n_sub = env.arm.spec.n_substeps
         forces = ((lambda k: np.asarray(vibrations(env, vib_keys[i:i + 1], jnp.int32(t + 2 + k))[0], float))
                   if env.arm.spec.insertion.vibrate else (lambda k: np.zeros((n_sub, 3))))
-        r = insert.run_insertion(env.arm, state, obs, index[targets[i]], seconds,
+        r = insertion_phase.run_insertion(env.arm, state, obs, index[targets[i]], seconds,
                                  np.random.default_rng([int(seeds[i]), 1]), forces)
         out.inserted[i], out.time_s[i], out.peak_force_n[i] = r.inserted, r.time_s, r.peak_force_n
         out.impact_force_n[i] = r.impact_force_n

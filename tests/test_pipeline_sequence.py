@@ -82,5 +82,7 @@ def test_home_env_is_a_pure_reset_step_over_a_pytree():
     alone = [np.asarray(go(env, k)) for k in keys]
     assert batch.shape == (2, 12, 80, 80) and all(np.array_equal(batch[i], alone[i]) for i in range(2))
     assert not np.array_equal(batch[0], batch[1]) and batch.sum() > 0
+    typed = np.asarray(go(env, jax.random.key(5)))   # a typed key means what the raw key of the same seed means
+    assert np.array_equal(typed, np.asarray(go(env, jax.random.PRNGKey(5))))
     blank = dataclasses.replace(env, board=jax.tree.map(jnp.zeros_like, env.board))
     assert np.asarray(go(blank, keys[0]))[6:].sum() < batch[0][6:].sum() / 10

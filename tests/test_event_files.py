@@ -78,6 +78,11 @@ def test_camera_then_run_on_its_file_equals_the_simulated_run(tmp_path, monkeypa
     assert rec["timeline"]["actor_output"] == sim["timeline"]["actor_output"]
     assert rec["timeline"]["final_selection"] == sim["timeline"]["final_selection"]
     assert rec["summary"]["events_file"] == str(cam / "events.aedat4")
+    # the command line: without --seed, a camera file's run takes the camera's seed (camera_summary.json)
+    assert cli.main(["run", "--events", str(cam / "events.aedat4"), "--set", 'run.scene="rig_cpu.toml"',
+                     "--steps", str(STEPS), "--target", "usb", "--out", str(tmp_path / "cli")]) == 0
+    c = np.load(tmp_path / "cli" / "traces.npz")
+    assert all(np.array_equal(a[k], c[k]) for k in a.files)
 
 
 def test_the_committed_files_read_as_written():

@@ -20,7 +20,8 @@ def add_arguments(p) -> None:
     p.add_argument("--events", type=Path, default=None, metavar="FILE",
                    help="recorded events instead of the simulated camera: .aedat4, .raw (EVT2/EVT3), .dat or "
                         ".csv (t,x,y,p; t in microseconds), binned into the rig's 20 ms steps (needs neurojax[events]); "
-                        "--seed then seeds only the input rate code")
+                        "--seed then seeds only the input rate code (default: the seed of the `neurojax camera` "
+                        "run that wrote FILE, from the camera_summary.json beside it)")
     p.add_argument("--events-region", type=int, nargs=4, default=None, metavar=("X0", "Y0", "W", "H"),
                    help="sensor pixels pooled to 80x80 (default: the whole sensor)")
     p.add_argument("--events-start", type=int, default=None, metavar="US",
@@ -40,8 +41,9 @@ def main(args) -> int:
     from neurojax.experiments import provenance
     from neurojax.paper import load_config
 
+    seed = args.seed if args.seed is not None or args.events is None else _camera_seed(args.events)
     overrides = list(args.set) + [f"run.{k}={json.dumps(v)}" for k, v in
-                                  (("target", args.target), ("seed", args.seed), ("steps", args.steps),
+                                  (("target", args.target), ("seed", seed), ("steps", args.steps),
                                    ("numerics", args.numerics)) if v is not None]
     cfg = load_config(args.config, overrides)
     if cfg.run.steps < 1:
@@ -53,6 +55,16 @@ def main(args) -> int:
     provenance.write(args.out / "summary.json", provenance.home_run(cfg, args.config, args.set))
     print(result["text"])
     return 0
+
+
+def _camera_seed(path: Path) -> int | None:
+    """The seed of the `neurojax camera` run that wrote `path` (its camera_summary.json names the file), else None."""
+    summary = path.parent / "camera_summary.json"
+    try:
+        info = json.loads(summary.read_text())
+    except (OSError, ValueError):
+        return None
+    return int(info["seed"]) if info.get("events_file") == path.name and "seed" in info else None
 
 
 def _event_options(args):

@@ -1,10 +1,10 @@
 """Event frames per second: one 20 ms DVS bin (render n_sub sub-samples at 640x480 + DVS + 80x80 pooling), batch B.
 
-Usage: python benchmarks/bench_camera.py --batch 1 [--reps 5] [--no-unroll] [--render-only] [--kernel xla|pallas]
+Usage: python benchmarks/bench_camera.py --batch 1 [--reps 5] [--no-unroll] [--render-only] [--kernel xla|tiles|pallas]
 Prints one JSON line; compile time is reported apart from the steady-state time. --render-only times
 one 640x480 `render` alone (board compiled in, pose a jit argument, as for the robot's camera).
 --kernel picks the bin's implementation (`camera.kernel`, robot/event_camera.py; auto is pallas on a GPU,
-xla elsewhere; pallas off GPU runs interpreted, slowly).
+tiles elsewhere; pallas off GPU runs interpreted, slowly).
 """
 from __future__ import annotations
 
@@ -28,8 +28,8 @@ def main() -> None:
     ap.add_argument("--no-unroll", action="store_true", help="keep the sub-sample scan rolled")
     ap.add_argument("--set", action="append", default=[], help="config override, e.g. dvs.n_sub=10")
     ap.add_argument("--render-only", action="store_true", help="time one render, no DVS")
-    ap.add_argument("--kernel", choices=("auto", "xla", "pallas"), default="auto",
-                    help="DVS bin implementation (camera.kernel): auto = pallas on a GPU, xla elsewhere")
+    ap.add_argument("--kernel", choices=("auto", "xla", "tiles", "pallas"), default="auto",
+                    help="DVS bin implementation (camera.kernel): auto = pallas on a GPU, tiles elsewhere")
     a = ap.parse_args()
     cfg = C.load_rig(overrides=a.set)
     kernel = E.resolve_kernel(a.kernel)

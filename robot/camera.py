@@ -49,8 +49,8 @@ class CameraConfig:
     focal_px: float = dataclasses.field(default=640.0, metadata=rng(1.0, 1e5))
     home_height_mm: float = dataclasses.field(default=100.0, metadata=rng(1.0, 5000.0))
     background: float = dataclasses.field(default=0.02, metadata=rng(0.0, 100.0))
-    # how a DVS bin is rendered (robot/event_camera.py): auto = the fused Pallas kernel on a GPU, XLA elsewhere
-    kernel: str = dataclasses.field(default="auto", metadata=choices("auto", "xla", "pallas"))
+    # how a DVS bin is rendered (robot/event_camera.py): auto = the fused Pallas kernel on a GPU, tiles elsewhere
+    kernel: str = dataclasses.field(default="auto", metadata=choices("auto", "xla", "tiles", "pallas"))
     occluders: tuple[OccluderConfig, ...] = ()
 
 
@@ -150,15 +150,20 @@ def bin_times(t0: jax.Array, n_sub: int, bin_s: float) -> jax.Array:
     return t0 + bin_s * (jnp.arange(n_sub, dtype=jnp.float32) + 1) / n_sub
 
 
-def _rays(cam: Camera, pose: Pose) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """World ray direction components (x, y, z), each f32[H, W], through pixel centres (camera z = 1).
+def pixel_grid(cam: Camera) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+    """Normalised coordinates u f32[1, W], v f32[H, 1] and pixel centres px f32[1, W], py f32[H, 1] of the sensor."""
+    px = jnp.arange(cam.width, dtype=jnp.float32)[None, :] + 0.5
+    py = jnp.arange(cam.height, dtype=jnp.float32)[:, None] + 0.5
+    return (px - cam.cx) / cam.fx, (py - cam.cy) / cam.fy, px, py
 
-    Kept as three planes rather than one [H, W, 3] array so the whole render stays one fusion.
+
+def _rays(pose: Pose, u: jax.Array, v: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """World ray direction components (x, y, z) through pixels at normalised (u, v) (camera z = 1).
+
+    Kept as three planes rather than one [..., 3] array so the whole render stays one fusion.
     """
-    u = (jnp.arange(cam.width, dtype=jnp.float32) + 0.5 - cam.cx) / cam.fx
-    v = (jnp.arange(cam.height, dtype=jnp.float32) + 0.5 - cam.cy) / cam.fy
     r = pose.rot
-    return tuple(r[i, 0] * u[None, :] + r[i, 1] * v[:, None] + r[i, 2] for i in range(3))
+    return tuple(r[i, 0] * u + r[i, 1] * v + r[i, 2] for i in range(3))
 
 
 def nearest(x: jax.Array, y: jax.Array, centres: jax.Array) -> list[jax.Array]:
@@ -214,7 +219,17 @@ def render(board: Board, cam: Camera, pose: Pose) -> jax.Array:
     see robot/socketboard.py), so a pixel evaluates 10 primitives, not 28. Rays that miss the plane
     (looking up or sideways) get `cam.background`. All loops unroll into one elementwise fusion.
     """
-    dx, dy, dz = _rays(cam, pose)
+    return render_pixels(board, cam, pose, *pixel_grid(cam))
+
+
+def render_pixels(board: Board, cam: Camera, pose: Pose, u: jax.Array, v: jax.Array, px: jax.Array,
+                  py: jax.Array) -> jax.Array:
+    """`render` of any set of pixels: log intensity at normalised (u, v) with centres (px, py) in pixels.
+
+    The four arrays broadcast to the output shape; `pixel_grid(cam)` gives the whole sensor. A pixel's
+    value depends only on its own coordinates, so any subset renders bit for bit as in the full image.
+    """
+    dx, dy, dz = _rays(pose, u, v)
     pz = pose.pos[2]
     hit = (dz < -1e-6) & (pz > 0)
     t = jnp.where(hit, pz / jnp.where(hit, -dz, 1.0), 0.0)
@@ -230,8 +245,6 @@ def render(board: Board, cam: Camera, pose: Pose) -> jax.Array:
         r2 = (x - board.glare_xy[g, 0]) ** 2 + (y - board.glare_xy[g, 1]) ** 2
         shade = shade + board.glare_amp[g] * jnp.exp(-0.5 * r2 / board.glare_sigma[g] ** 2)
     inten = jnp.where(hit, board.illum * shade, cam.background)
-    px = jnp.arange(cam.width, dtype=jnp.float32)[None, :] + 0.5
-    py = jnp.arange(cam.height, dtype=jnp.float32)[:, None] + 0.5
     for i in range(cam.occ_level.shape[0]):
         b = cam.occ_box[i]
         inside = jnp.minimum(jnp.minimum(px - b[0], b[2] - px), jnp.minimum(py - b[1], b[3] - py))

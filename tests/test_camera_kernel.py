@@ -10,6 +10,7 @@ import pytest
 from robot import dvs
 from robot import camera as C
 from robot import camera_kernel as K
+from robot import camera_tiles as T
 from robot import event_camera as E
 from robot import socketboard as S
 
@@ -75,6 +76,48 @@ def test_kernel_bins_match_xla_frame_bin(rig):
     assert 0.1 < frac < 0.95, frac
 
 
+def _line(start, end, n: int, tilt_deg: float) -> C.Pose:
+    """n poses evenly spaced from `start` to `end` (metres), pitched by `tilt_deg`: a moving camera."""
+    path = [_tilted(np.asarray(start) + (np.asarray(end) - np.asarray(start)) * i / (n - 1), tilt_deg) for i in range(n)]
+    return C.Pose(jnp.stack([p.pos for p in path]), jnp.stack([p.rot for p in path]))
+
+
+@pytest.mark.parametrize("chunk", [T.CHUNK, 12])
+def test_tiles_bins_equal_xla_frame_bin(rig, chunk):
+    cfg, board, cam, params = rig
+    tiles_bin = jax.jit(partial(T.frame_bin, tile=TILE, chunk=chunk))
+    n_sub = cfg.dvs.n_sub
+    moving = [_line([0.0, -0.01, 0.1], [0.02, 0.0, 0.09], 3 * n_sub + 1, 10.0),
+              _line([0.045, 0.03, 0.07], [0.04, 0.02, 0.05], 3 * n_sub + 1, 60.0)]
+    seen = set()
+    for path in moving:
+        s_x = s_t = dvs.init(jax.random.PRNGKey(1), params, C.render(board, cam, _at(path, 0)))
+        for b in range(3):
+            poses = jax.tree.map(lambda a: a[1 + b * n_sub:1 + (b + 1) * n_sub], path)
+            key = jax.random.PRNGKey(20 + b)
+            s_x, c_x, sp_x = _xla_bin(board, cam, params, s_x, key, poses)
+            s_t, c_t, sp_t = tiles_bin(board, cam, params, s_t, key, poses)
+            for x, t in zip((*s_x, c_x, sp_x), (*s_t, c_t, sp_t)):
+                np.testing.assert_array_equal(np.asarray(t), np.asarray(x))
+            masks = np.asarray(T.uniform_masks(board, cam, poses, TILE))
+            seen |= {"skip" if masks.any() else "", "render" if not masks.all() else "",
+                     "passes" if (~masks).sum(1).max() > masks.shape[1] // chunk else ""}
+        assert int(np.asarray(c_x).sum()) > 0
+    assert {"skip", "render", "passes" if chunk > T.CHUNK else "skip"} <= seen
+
+
+def test_tiles_render_equals_render_with_glare_and_at_home():
+    cfg, board, cam, _ = _rig(SMALL + ["scene.glare=[{x_mm = 5.0, y_mm = 5.0}]"])
+    assert not np.asarray(K.uniform_tiles(board, cam, C.home_pose(cfg), TILE)[0]).any()
+    cfg, board, cam, _ = _rig()
+    pose = C.home_pose(cfg)
+    mask = T.uniform_masks(board, cam, jax.tree.map(lambda a: a[None], pose), TILE)[0]
+    tiles = jax.jit(lambda p, m: T.render_tiles(board, cam, p, m, TILE))  # board compiled in, as in the runs
+    img, ref = tiles(pose, mask), jax.jit(lambda p: C.render(board, cam, p))(pose)
+    np.testing.assert_array_equal(np.asarray(img), np.asarray(ref))
+    assert bool(mask.any()) and not bool(mask.all())
+
+
 def test_uniform_tiles_are_exact_and_cover_all_cases(rig):
     cfg, board, cam, _ = rig
     th, tw = TILE
@@ -112,7 +155,7 @@ def test_glare_turns_skip_off_and_odd_sizes_pad():
 
 def test_kernel_is_a_config_value_resolved_before_tracing(monkeypatch):
     monkeypatch.setenv("NEUROJAX_CAMERA_KERNEL", "pallas")  # the environment plays no part
-    assert E.resolve_kernel("auto", "cpu") == "xla"
+    assert E.resolve_kernel("auto", "cpu") == "tiles"
     assert E.resolve_kernel("auto", "gpu") == "pallas"
     assert E.resolve_kernel("pallas", "cpu") == "pallas-interpret"
     assert E.resolve_kernel("xla", "gpu") == "xla"

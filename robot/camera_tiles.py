@@ -101,6 +101,9 @@ def frame_bin(board: Board, cam: Camera, params: dvs.DVSParams, state: dvs.DVSSt
     if not camera_kernel._skips(board, cam):
         return dvs.frame_bin(partial(camera.render, board, cam), params, state, key, poses, unroll=False)
     tile = tile_shape(cam, tile)
-    masks = uniform_masks(board, cam, poses, tile)
-    render = lambda pm: render_tiles(board, cam, pm[0], pm[1], tile, chunk)  # noqa: E731
-    return dvs.frame_bin(render, params, state, key, (poses, masks), unroll=False)
+
+    def render(pose: Pose) -> jax.Array:
+        uniform = uniform_masks(board, cam, jax.tree.map(lambda a: a[None], pose), tile)[0]
+        return render_tiles(board, cam, pose, uniform, tile, chunk)
+
+    return dvs.frame_bin(render, params, state, key, poses, unroll=False)

@@ -32,4 +32,13 @@ from neurojax.engine.neurons import LIF, LIFRefractory, LIFReset, NeuronSpec
 
 __all__ = ["__version__", "AllToAll", "AllToOne", "BlockSum", "Conv2d", "Connect", "Convolution", "Dense", "LIF",
            "LIFRefractory", "LIFReset", "Network", "NetworkSpec", "NeuronSpec", "OneToAll", "OneToOne",
-           "Sparse", "build", "multipeak_kernel", "run", "selective_kernel"]
+           "Sparse", "build", "from_nir", "multipeak_kernel", "run", "selective_kernel", "to_nir"]
+
+
+def __getattr__(name: str):
+    """`neurojax.from_nir` and `neurojax.to_nir`, loaded on first use: the NIR bridge sits above the
+    engine (neurojax/bridges/), so importing neurojax does not import it."""
+    if name in ("from_nir", "to_nir"):
+        from neurojax.bridges import nir_graph
+        return getattr(nir_graph, name)
+    raise AttributeError(f"module 'neurojax' has no attribute {name!r}")

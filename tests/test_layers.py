@@ -22,7 +22,7 @@ ALLOWED = {
                         "neurojax.bridges"},
     "neurojax.cli": {"neurojax.engine", "neurojax.loihi", "neurojax.paper", "robot", "neurojax.experiments",
                      "neurojax.sweeps", "neurojax.bridges"},
-    "neurojax": {"neurojax.engine"},  # the package root re-exports the engine's API
+    "neurojax": {"neurojax.engine", "neurojax.bridges"},  # the root re-exports the engine's API (and loads NIR on use)
 }
 
 

@@ -227,3 +227,20 @@ def test_missing_nir_is_one_line(monkeypatch, tmp_path, capsys):
     assert main(["export-nir", "classifier", "--out", str(tmp_path / "c.nir")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and 'pip install "neurojax[nir]"' in err
+
+
+def test_the_package_root_gives_from_nir_on_first_use():
+    """`neurojax.from_nir` is the bridge's function, loaded when first used: `import neurojax` alone does not
+    import the bridges layer."""
+    import subprocess
+    import sys
+
+    import neurojax
+    from neurojax.bridges import nir_graph
+
+    assert neurojax.from_nir is nir_graph.from_nir and neurojax.to_nir is nir_graph.to_nir
+    out = subprocess.run([sys.executable, "-c", "import sys, neurojax; print('neurojax.bridges' in sys.modules)"],
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+    with pytest.raises(AttributeError, match="no attribute 'bogus'"):
+        neurojax.bogus

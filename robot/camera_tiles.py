@@ -10,11 +10,11 @@ the same arithmetic on the same numbers, so the value equals `camera.render` at 
 bit. The other tiles are gathered `chunk` tiles at a time and rendered per pixel by
 `camera.render_pixels`, in a while loop that runs until all are done (so no capacity can be
 exceeded; under vmap it runs as many chunks as the busiest trial needs). Glare spots or occluders
-turn the skip off (their intensity varies inside every tile), and the bin is `dvs.frame_bin` with
-`camera.render`.
+turn the skip off (their intensity varies inside every tile), and the frames are `camera.render`'s.
 
-The sub-sample scan is rolled: on XLA:CPU a rolled bin is faster than an unrolled one, whose chained
-DVS sub-steps XLA fuses into passes that recompute earlier sub-steps (BENCHMARKS.md, Event camera).
+The sub-samples are rendered in a rolled loop and sensed by `dvs.frame_bin_blocks`, 32 image rows
+at a time through the whole bin, so the DVS sub-steps run in cache (BENCHMARKS.md, Event camera);
+an unrolled bin would be slower on XLA:CPU, whose fusions of chained sub-steps recompute earlier ones.
 """
 from __future__ import annotations
 
@@ -97,13 +97,13 @@ def render_tiles(board: Board, cam: Camera, pose: Pose, uniform: jax.Array, tile
 def frame_bin(board: Board, cam: Camera, params: dvs.DVSParams, state: dvs.DVSState, key: jax.Array,
               poses: Pose, tile: tuple[int, int] | None = None, chunk: int = CHUNK
               ) -> tuple[dvs.DVSState, jax.Array, jax.Array]:
-    """`event_camera.frame_bin` with uniform tiles skipped, in a rolled sub-sample scan; the same results."""
+    """`event_camera.frame_bin` with uniform tiles skipped and the DVS in row blocks; the same results."""
     if not camera_kernel._skips(board, cam):
-        return dvs.frame_bin(partial(camera.render, board, cam), params, state, key, poses, unroll=False)
+        return dvs.frame_bin_blocks(partial(camera.render, board, cam), params, state, key, poses)
     tile = tile_shape(cam, tile)
 
     def render(pose: Pose) -> jax.Array:
         uniform = uniform_masks(board, cam, jax.tree.map(lambda a: a[None], pose), tile)[0]
         return render_tiles(board, cam, pose, uniform, tile, chunk)
 
-    return dvs.frame_bin(render, params, state, key, poses, unroll=False)
+    return dvs.frame_bin_blocks(render, params, state, key, poses)

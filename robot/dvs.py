@@ -20,6 +20,9 @@ import numpy as np
 from neurojax.engine.config import choices, rng
 
 
+ROWS = 32  # image rows per block of `sense_blocks` (a 640-wide block's arrays fit in a CPU core's L2 cache)
+
+
 @dataclasses.dataclass(frozen=True)
 class DVSConfig:
     """DVS sensor and downsampling settings ([dvs] in configs/scene.toml)."""
@@ -107,11 +110,17 @@ def _substep(refractory_s: jax.Array, leak_rate_hz: jax.Array, s: DVSState, log_
 
     Select constants are strongly typed f32, so the same code lowers inside the Pallas kernel.
     """
+    return _events(refractory_s, s, leak_rate_hz * dt * s.c_on, log_i, dt)
+
+
+def _events(refractory_s: jax.Array, s: DVSState, leak: jax.Array, log_i: jax.Array,
+            dt: jax.Array) -> tuple[DVSState, jax.Array]:
+    """`_substep` given the reference's leak over dt, `leak` = leak_rate_hz * dt * c_on (f32[H, W])."""
     zero = np.float32(0)
     t = s.t_since + dt
     cap = jnp.maximum(1.0, jnp.floor(dt / jnp.maximum(refractory_s, 1e-9) * (1 + 1e-5)))
     ready = t >= refractory_s
-    ref = s.ref - leak_rate_hz * dt * s.c_on
+    ref = s.ref - leak
     diff = log_i - ref
     n_on = jnp.clip(jnp.floor(diff / s.c_on), 0.0, cap)
     n_off = jnp.clip(jnp.floor(-diff / s.c_off), 0.0, cap)
@@ -119,6 +128,44 @@ def _substep(refractory_s: jax.Array, leak_rate_hz: jax.Array, s: DVSState, log_
     n = n_on + n_off
     ref = ref + n_on * s.c_on - n_off * s.c_off
     return s._replace(ref=ref, t_since=jnp.where(n > 0, zero, t)), n.astype(jnp.int32)
+
+
+def row_block(height: int, rows: int = ROWS) -> int:
+    """Largest divisor of `height` not above `rows`: the image rows per block of `sense_blocks`."""
+    return max(d for d in range(1, min(rows, height) + 1) if height % d == 0)
+
+
+def sense_blocks(params: DVSParams, state: DVSState, log_frames: jax.Array,
+                 rows: int = ROWS) -> tuple[DVSState, jax.Array]:
+    """All sub-steps of one bin on frames f32[n_sub, H, W], a block of `row_block(H, rows)` rows at a time.
+
+    Returns the new state and int32[H, W] events per pixel (before shot noise). Pixels are
+    independent, so each block runs the whole bin while its arrays stay in cache: on XLA:CPU a
+    full-frame sub-step is several fusions (the two divisions are materialized and read by three
+    consumers), each a pass over memory. The leak term is computed once outside the loops, as XLA
+    hoists it out of `frame_bin`'s rolled scan, so every pixel sees the same float32 operations
+    and the results equal that scan's bit for bit.
+    """
+    n_sub, h, w = log_frames.shape
+    r = row_block(h, rows)
+    dt = params.bin_s / n_sub
+    leak = params.leak_rate_hz * dt * state.c_on
+    blocks = lambda a: a.reshape(h // r, r, w)  # noqa: E731
+    frames = log_frames.reshape(n_sub, h // r, r, w)
+
+    def block(args):
+        s, lk, i = args
+
+        def body(carry, k):
+            s, c = carry
+            s, n = _events(params.refractory_s, s, lk, frames[k, i], dt)
+            return (s, c + n), None
+
+        return jax.lax.scan(body, (s, jnp.zeros((r, w), jnp.int32)), jnp.arange(n_sub))[0]
+
+    s, counts = jax.lax.map(block, (jax.tree.map(blocks, state), blocks(leak), jnp.arange(h // r)))
+    image = lambda a: a.reshape(h, w)  # noqa: E731
+    return jax.tree.map(image, s), image(counts)
 
 
 def _finish(params: DVSParams, key: jax.Array, counts: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -167,5 +214,17 @@ def frame_bin(render: Callable, params: DVSParams, state: DVSState, key: jax.Arr
 
     (state, counts), _ = jax.lax.scan(body, (state, jnp.zeros(state.ref.shape, jnp.int32)), poses,
                                       unroll=unroll)
+    counts, spikes = _finish(params, key, counts)
+    return state, counts, spikes
+
+
+def frame_bin_blocks(render: Callable, params: DVSParams, state: DVSState, key: jax.Array, poses,
+                     rows: int = ROWS) -> tuple[DVSState, jax.Array, jax.Array]:
+    """`frame_bin` with a rolled sub-sample scan, the sensing done by `sense_blocks`: the same results.
+
+    All n_sub frames are rendered first (a rolled loop), so they are live together; for the CPU.
+    """
+    frames = jax.lax.map(render, poses)
+    state, counts = sense_blocks(params, state, frames, rows)
     counts, spikes = _finish(params, key, counts)
     return state, counts, spikes

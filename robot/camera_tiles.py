@@ -12,7 +12,7 @@ bit. The other tiles are gathered `chunk` tiles at a time and rendered per pixel
 exceeded; under vmap it runs as many chunks as the busiest trial needs). Glare spots or occluders
 turn the skip off (their intensity varies inside every tile), and the frames are `camera.render`'s.
 
-The sub-samples are rendered in a rolled loop and sensed by `dvs.frame_bin_blocks`, 32 image rows
+The sub-samples are rendered in a rolled loop and sensed by `dvs.frame_bin_blocks`, 8 image rows
 at a time through the whole bin, so the DVS sub-steps run in cache (BENCHMARKS.md, Event camera);
 an unrolled bin would be slower on XLA:CPU, whose fusions of chained sub-steps recompute earlier ones.
 """

@@ -20,7 +20,7 @@ import numpy as np
 from neurojax.engine.config import choices, rng
 
 
-ROWS = 32  # image rows per block of `sense_blocks` (a 640-wide block's arrays fit in a CPU core's L2 cache)
+ROWS = 8  # image rows per block of `sense_blocks`: under vmap a block is batch x 8 rows, kept in a core's L2 cache
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,28 +144,30 @@ def sense_blocks(params: DVSParams, state: DVSState, log_frames: jax.Array,
     full-frame sub-step is several fusions (the two divisions are materialized and read by three
     consumers), each a pass over memory. The leak term is computed once outside the loops, as XLA
     hoists it out of `frame_bin`'s rolled scan, so every pixel sees the same float32 operations
-    and the results equal that scan's bit for bit.
+    and the results equal that scan's bit for bit. Blocks are sliced and written back in place
+    (no stacked loop outputs), so under vmap no batch axis is moved.
     """
     n_sub, h, w = log_frames.shape
     r = row_block(h, rows)
     dt = params.bin_s / n_sub
     leak = params.leak_rate_hz * dt * state.c_on
-    blocks = lambda a: a.reshape(h // r, r, w)  # noqa: E731
-    frames = log_frames.reshape(n_sub, h // r, r, w)
 
-    def block(args):
-        s, lk, i = args
+    def block(i, out):
+        rows_of = lambda a: jax.lax.dynamic_slice_in_dim(a, i * r, r, 0)  # noqa: E731
+        s, lk = jax.tree.map(rows_of, state), rows_of(leak)
 
-        def body(carry, k):
+        def body(k, carry):
             s, c = carry
-            s, n = _events(params.refractory_s, s, lk, frames[k, i], dt)
-            return (s, c + n), None
+            s, n = _events(params.refractory_s, s, lk, rows_of(log_frames[k]), dt)
+            return s, c + n
 
-        return jax.lax.scan(body, (s, jnp.zeros((r, w), jnp.int32)), jnp.arange(n_sub))[0]
+        s, c = jax.lax.fori_loop(0, n_sub, body, (s, jnp.zeros((r, w), jnp.int32)))
+        put = lambda a, u: jax.lax.dynamic_update_slice_in_dim(a, u, i * r, 0)  # noqa: E731
+        return put(out[0], s.ref), put(out[1], s.t_since), put(out[2], c)
 
-    s, counts = jax.lax.map(block, (jax.tree.map(blocks, state), blocks(leak), jnp.arange(h // r)))
-    image = lambda a: a.reshape(h, w)  # noqa: E731
-    return jax.tree.map(image, s), image(counts)
+    init = (jnp.zeros((h, w), jnp.float32), jnp.zeros((h, w), jnp.float32), jnp.zeros((h, w), jnp.int32))
+    ref, t, counts = jax.lax.fori_loop(0, h // r, block, init)
+    return state._replace(ref=ref, t_since=t), counts
 
 
 def _finish(params: DVSParams, key: jax.Array, counts: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -222,9 +224,16 @@ def frame_bin_blocks(render: Callable, params: DVSParams, state: DVSState, key: 
                      rows: int = ROWS) -> tuple[DVSState, jax.Array, jax.Array]:
     """`frame_bin` with a rolled sub-sample scan, the sensing done by `sense_blocks`: the same results.
 
-    All n_sub frames are rendered first (a rolled loop), so they are live together; for the CPU.
+    All n_sub frames are rendered first (a rolled loop writing each into one f32[n_sub, H, W]
+    buffer, so vmap moves no axis), so they are live together; for the CPU.
     """
-    frames = jax.lax.map(render, poses)
+    n_sub = jax.tree_util.tree_leaves(poses)[0].shape[0]
+
+    def draw(k, frames):
+        return frames.at[k].set(render(jax.tree.map(lambda a: a[k], poses)))
+
+    frames = jax.lax.fori_loop(0, n_sub, draw, jnp.zeros((n_sub, *state.ref.shape), jnp.float32))
     state, counts = sense_blocks(params, state, frames, rows)
     counts, spikes = _finish(params, key, counts)
     return state, counts, spikes
+

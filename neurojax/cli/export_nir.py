@@ -1,8 +1,6 @@
 """`neurojax export-nir {classifier,pipeline} --out FILE.nir`: the network as a NIR graph with Loihi metadata."""
 from __future__ import annotations
 
-from pathlib import Path
-
 
 def add_arguments(p) -> None:
     p.add_argument("network", choices=("classifier", "pipeline"), help="what to export")
@@ -15,11 +13,10 @@ def add_arguments(p) -> None:
 
 def main(args) -> int:
     from neurojax.bridges import networks, nir_graph
+    from neurojax.cli.paths import check_file
 
     nir = nir_graph.load_nir()
-    out = Path(args.out)
-    if out.exists() and not args.overwrite:
-        raise ValueError(f"{out} exists; pass --overwrite to replace it")
+    out = check_file(args.out, args.overwrite)
     exp = networks.load(args.network, args.config, tuple(args.set))
     graph = nir_graph.to_nir(exp.net, exp.outputs, input_shapes=exp.input_shapes, description=exp.description,
                              type_check=args.network == "classifier")

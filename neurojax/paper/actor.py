@@ -39,6 +39,7 @@ class ActorConfig:
         default_factory=lambda: NeuronConfig(model="lif", du=2048, dv=2048, vth=4))
     latch_self: int = dataclasses.field(default=8, metadata=rng(0, 255))
     latch_release: int = dataclasses.field(default=-255, metadata=rng(-256, 0))  # EB2 CoS -> latch: contact ends the hold
+    latch_to_y: int = dataclasses.field(default=0, metadata=rng(-256, 0))  # latch -> -y and +y: no y commands while descending
 
 
 def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:
@@ -63,6 +64,7 @@ def actor(cfg: ActorConfig, shape) -> Component:
         down[0, 0] = 1
         hold = np.zeros((len(DIRECTIONS), 1), np.int32)
         hold[0, 0] = cfg.latch_weight
+        hold[1:3, 0] = cfg.latch_to_y
         pops["descend"] = cfg.latch_neuron.spec(1)
         conns += [Connect("actor", "descend", Dense(weights=down)),
                   Connect("descend", "descend", OneToOne(weight=cfg.latch_self), "descend.hold"),

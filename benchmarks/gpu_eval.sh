@@ -59,10 +59,10 @@ for stage in $STAGES; do
         tail -3 "$W/harvest_$1.log"
       done ;;
     ablate)
-      for v in ${ABLATE:-paper no_stripe no_latch no_tracking no_eb2_extra}; do
+      for v in ${ABLATE:-paper no_latch_y no_latch no_tracking no_eb2_extra}; do
         case $v in
           paper) set -- ;;
-          no_stripe) set -- --set actor.z_stripe=0 ;;
+          no_latch_y) set -- --set actor.latch_to_y=0 ;;
           no_latch) set -- --set actor.latch_weight=0 ;;
           no_tracking) set -- --set tracking.period=0 ;;
           no_eb2_extra) set -- --set nsm.eb2_self=0 nsm.eb2_to_cod=0 nsm.eb2_to_memory=0 nsm.eb2_to_selective=0 ;;

@@ -17,7 +17,7 @@ KEYS = {"git_commit", "dirty", "neurojax_version", "config_sha256", "classifier_
 
 
 def _collect(**kw) -> dict:
-    return prov.collect({"paper.toml": None, "scene.toml": None}, "", ["actor.z_stripe=6"], argv=["neurojax", "x"], **kw)
+    return prov.collect({"paper.toml": None, "scene.toml": None}, "", ["actor.latch_to_y=-128"], argv=["neurojax", "x"], **kw)
 
 
 def test_keys_hashes_and_versions():
@@ -28,7 +28,7 @@ def test_keys_hashes_and_versions():
                                   "configs/scene.toml": prov.sha256_file(ROOT / "configs" / "scene.toml")}
     weights = ROOT / "neurojax" / "data" / "classifier.npz"
     assert p["classifier_weights_sha256"] == hashlib.sha256(weights.read_bytes()).hexdigest()
-    assert p["overrides"] == ["actor.z_stripe=6"] and p["command"] == ["neurojax", "x"]
+    assert p["overrides"] == ["actor.latch_to_y=-128"] and p["command"] == ["neurojax", "x"]
     assert set(p["versions"]) == {"python", "jax", "jaxlib", "mujoco", "mujoco_mjx", "numpy", "flax"}
     assert p["versions"]["jax"] and p["device"]["platform"] and p["device"]["device_kind"]
     json.dumps(p)

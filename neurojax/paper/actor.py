@@ -6,10 +6,9 @@ disc around the point under the peg drives -z (and neither x nor y). The EB2 int
 constant drive so the neurons only reach threshold once the right socket is found.
 
 With the camera beside the peg, a socket right under the peg drifts down the image as the arm
-descends (parallax), so the -z region extends from the disc straight down to the image's lower
-edge (`z_stripe`): a vertical descent, once aligned, is not "corrected" away. An optional latch
-neuron (`latch_weight` > 0) holds the descent on once -z has fired, through the last millimetres
-where the socket has left the view.
+descends (parallax) and leaves the view in the last centimetres. An optional latch neuron
+(`latch_weight` > 0) holds the descent on once -z has fired and, through `latch_to_y`, silences the
+y neurons meanwhile: the drift is the descent's own, not a misalignment, while x stays corrected.
 """
 from __future__ import annotations
 
@@ -33,7 +32,6 @@ class ActorConfig:
     z_centre: tuple[float, float] = (40.0, 40.0)  # (row, col) of the field point under the peg
     z_radius: float = dataclasses.field(default=4.0, metadata=rng(0, 80))
     stride: int = dataclasses.field(default=1, metadata=rng(1, 16))  # weight every stride-th pixel
-    z_stripe: float = dataclasses.field(default=0.0, metadata=rng(0, 80))  # half-width of the -z stripe below the disc; 0: none
     latch_weight: int = dataclasses.field(default=0, metadata=rng(0, 255))  # 0: no descent latch
     latch_neuron: NeuronConfig = dataclasses.field(
         default_factory=lambda: NeuronConfig(model="lif", du=2048, dv=2048, vth=4))
@@ -48,8 +46,6 @@ def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:
     r, c = np.mgrid[0:H, 0:W] + 0.5
     r0, c0 = cfg.z_centre
     z = np.hypot(r - r0, c - c0) <= cfg.z_radius
-    if cfg.z_stripe:
-        z |= (r >= r0) & (np.abs(c - c0) <= cfg.z_stripe)
     on = (np.mgrid[0:H, 0:W] % cfg.stride == 0).all(axis=0) & ~z
     regions = [z, on & (r > r0), on & (r <= r0), on & (c > c0), on & (c <= c0)]
     return np.stack([cfg.from_selective * m.reshape(-1) for m in regions]).astype(np.int32)

@@ -1,0 +1,60 @@
+"""Visual-servoing actor: the -z disc descends, the latch holds the descent and silences y meanwhile."""
+import dataclasses
+
+import jax.numpy as jnp
+import numpy as np
+
+from neurojax.engine import network as N
+from neurojax.paper import load_config
+from neurojax.paper.actor import DIRECTIONS, actor, direction_fields
+
+SHAPE = (80, 80)
+CENTRE = (50.0, 40.0)
+
+
+def _cfg(**kw):
+    return dataclasses.replace(load_config().actor, z_centre=CENTRE, **kw)
+
+
+def _peak(row: float, col: float) -> np.ndarray:
+    """A 3x3 selective peak centred on field pixel (row, col)."""
+    f = np.zeros(SHAPE, bool)
+    f[int(row) - 1:int(row) + 2, int(col) - 1:int(col) + 2] = True
+    return f.reshape(-1)
+
+
+def _run(cfg, rows) -> np.ndarray:
+    """Actor spikes bool[T, 5] for a peak at (row, centre column) per step, with the EB2 intention on."""
+    part = actor(cfg, SHAPE)
+    spec = N.NetworkSpec(part.populations, part.connections,
+                         inputs={"selective": (SHAPE[0] * SHAPE[1],), "eb2_intention": (1,), "eb2_cos": (1,)},
+                         probes=("actor.s",))
+    net = N.build(spec)
+    T = len(rows)
+    inputs = {"selective": jnp.asarray(np.stack([_peak(r, CENTRE[1]) for r in rows])),
+              "eb2_intention": jnp.ones((T, 1), bool), "eb2_cos": jnp.zeros((T, 1), bool)}
+    _, out = N.run(net, net.params, net.state, inputs)
+    return np.asarray(out["actor.s"])
+
+
+def test_direction_fields_split_at_the_servo_point():
+    w = direction_fields(_cfg(), SHAPE).reshape(len(DIRECTIONS), *SHAPE)
+    r, c = int(CENTRE[0]), int(CENTRE[1])
+    assert w[0, r, c] > 0 and not w[1:, r, c].any()            # the disc drives -z alone
+    assert w[1, r + 10, c] > 0 and w[2, r - 10, c] > 0          # below: -y, above: +y
+    assert w[3, r, c + 10] > 0 and w[4, r, c - 10] > 0          # right: +x, left: -x
+    assert (w > 0).sum(axis=0).max() <= 2                       # a pixel drives one y and one x neuron at most
+
+
+def test_latch_holds_descent_and_silences_y_while_the_socket_drifts_down():
+    # aligned for 10 steps, then the socket drifts down the image as in a vertical descent
+    rows = [CENTRE[0]] * 10 + [CENTRE[0] + 0.5 * k for k in range(1, 41)]
+    z, minus_y = DIRECTIONS.index("-z"), DIRECTIONS.index("-y")
+    latched = _run(_cfg(), rows)
+    assert latched[:10, z].any()
+    assert latched[-20:, z].all(), "the latch must hold -z after the peak left the disc"
+    assert not latched[:, minus_y].any(), "no y command while latched"
+    free = _run(_cfg(latch_to_y=0), rows)
+    assert free[-20:, minus_y].any(), "without latch_to_y the drift commands -y (the check above can fail)"
+    paper = _run(_cfg(latch_weight=0), rows)
+    assert not paper[-20:, z].any(), "without the latch the descent stops once the peak leaves the disc"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The paper-comparison runs on evaluation seeds, on one GPU (MJX physics, full rig), in stages:
-#   eval250    neurojax trials --n 250 --target random --seed 1000000 --backend mjx --rig full
-#              --time-limit 30 --chunk 250 --no-energy            (the paper's 250 trials)
+#   eval250    neurojax trials --n 250 --target random --seed 1000000 --backend mjx --rig full --chunk 250
+#              --no-energy (the paper's 250 trials; the default 60 s per trial, the paper's "about a minute")
 #   reproduce  neurojax reproduce --seed 1000000 --seeds 50         (home pose, 50 seeds per target)
 #   repeat     eval250 again: its records.csv must equal the first run's
 #   chunk125   eval250 at --chunk 125: its records.csv must equal the first run's
@@ -37,7 +37,7 @@ python3 -c "import jax, mujoco; from mujoco import mjx; print('jax', jax.__versi
 trials() {  # name, extra args
   local name=$1; shift
   /usr/bin/time -f "$name wall %e s" timeout $(left 5) python3 -m neurojax trials --n 250 --target random \
-    --seed 1000000 --backend mjx --rig full --time-limit 30 --chunk 250 --no-energy --out "$W/$name" "$@" \
+    --seed 1000000 --backend mjx --rig full --chunk 250 --no-energy --out "$W/$name" "$@" \
     > "$W/$name.log" 2>&1
   tail -22 "$W/$name.log"
 }

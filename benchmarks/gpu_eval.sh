@@ -62,6 +62,9 @@ for stage in $STAGES; do
         tail -3 "$W/harvest_$1.log"
       done ;;
     inloop)
+      if [ ! -d "$W/harvest_train" ] || [ ! -d "$W/harvest_test" ]; then
+        echo "inloop needs the harvest stage before it in the same STAGES"; continue
+      fi
       /usr/bin/time -f "inloop_train wall %e s" timeout $(left 5) python3 -m neurojax train-classifier \
         --harvest "$W/harvest_train" --val-fraction 0.2 --synthetic 2000 --epochs 10 --set data.bins=8 \
         train.lr=3e-4 train.lr_final=3e-4 'train.init_weights="neurojax/data/classifier.npz"' \

@@ -236,4 +236,3 @@ def frame_bin_blocks(render: Callable, params: DVSParams, state: DVSState, key: 
     state, counts = sense_blocks(params, state, frames, rows)
     counts, spikes = _finish(params, key, counts)
     return state, counts, spikes
-

@@ -60,7 +60,7 @@ def actor(cfg: ActorConfig, shape) -> Component:
         down[0, 0] = 1
         hold = np.zeros((len(DIRECTIONS), 1), np.int32)
         hold[0, 0] = cfg.latch_weight
-        hold[1:3, 0] = cfg.latch_to_y
+        hold[[DIRECTIONS.index("-y"), DIRECTIONS.index("+y")], 0] = cfg.latch_to_y
         pops["descend"] = cfg.latch_neuron.spec(1)
         conns += [Connect("actor", "descend", Dense(weights=down)),
                   Connect("descend", "descend", OneToOne(weight=cfg.latch_self), "descend.hold"),

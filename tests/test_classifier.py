@@ -250,3 +250,43 @@ def test_shipped_classifier_on_the_committed_views():
     pred, _ = deploy.classify_batch(x)
     np.testing.assert_array_equal(pred, z["predictions"])
     assert np.mean(pred == z["labels"]) >= 0.95
+
+
+def test_retimed_classifier_forgets_a_view_at_once():
+    """With the current decay retimed to du = 4095 the hidden layer stops within a step of the
+    pipeline latency after its input ends; the du = 1023 network goes on for 10 steps or more."""
+    z = np.load(Path(__file__).parent / "data" / "classifier_set.npz")
+    x = np.unpackbits(z["bits"], axis=-1, count=int(z["shape"][-1])).astype(bool).reshape(tuple(z["shape"]))[:8]
+    T = x.shape[1]
+    ev = np.concatenate([x, np.zeros((len(x), 24) + x.shape[2:], bool)], 1)
+    base = deploy.load_weights()
+    slow = base if base.model.du == 1023 else deploy.retime(base, 1023)
+    fast = deploy.retime(slow, 4095)
+    assert fast.vth == tuple(max(1, round(v / 4)) for v in slow.vth)
+    tails = {}
+    for name, w in (("slow", slow), ("fast", fast)):
+        fc1 = deploy.run_fixed(ev, _saved(w), probes=("cls_fc1.s",))["cls_fc1.s"]
+        last = [np.flatnonzero(f.reshape(len(f), -1).any(1))[-1] + 1 for f in fc1]   # 1-based last spiking step
+        tails[name] = min(last) - T                                                  # steps after the input ended
+    assert tails["fast"] <= deploy.LATENCY - 1 and tails["slow"] >= deploy.LATENCY - 2 + 10, tails
+
+
+def _saved(w):
+    import tempfile
+    path = Path(tempfile.mkdtemp()) / "w.npz"
+    deploy.save(w, path)
+    return path
+
+
+def test_train_init_weights_of_another_decay_are_retimed(tiny):
+    _, _, (x, y) = tiny
+    w = deploy.load_weights()
+    du = 1023 if w.model.du == 4095 else 4095
+    cfg = cconfig.load_config(None, ["train.epochs=1", "train.lr=0.0", f'train.init_weights="{deploy.DEFAULT_PATH}"',
+                                     "data.bins=3", f"model.du={du}"])
+    params, _ = train.train(cfg, x[:4], y[:4], log=lambda s: None)
+    got = deploy.export(params, cfg.model)
+    want = deploy.retime(w, du)
+    for a, b in zip(got.w, want.w):
+        np.testing.assert_array_equal(a, b)
+    assert got.vth == want.vth

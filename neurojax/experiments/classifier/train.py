@@ -91,7 +91,10 @@ def train(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, log: Callable[[st
     params = model.init(jax.random.PRNGKey(tc.seed), jnp.zeros((1,) + x.shape[1:], jnp.float32))
     if tc.init_weights:
         from neurojax.paper.classifier import deploy
-        params = deploy.float_params(deploy.load_weights(tc.init_weights))
+        init = deploy.load_weights(tc.init_weights)
+        if init.model.du != cfg.model.du:  # weights trained with another current decay: same rates
+            init = deploy.retime(init, cfg.model.du)
+        params = deploy.float_params(init)
     order_rng = np.random.default_rng(tc.seed)
     n = len(x)
     nb = max(n // tc.batch, 1)

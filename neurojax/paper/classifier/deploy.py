@@ -6,7 +6,7 @@ Quantisation (done once by `export`, stored in neurojax/data/classifier.npz):
   (num_weight_bits 8, weight_exp 0); the threshold 1.0 becomes vth = s (Loihi compares v > vth << 6
   with u in units of 64 per weight unit, so the float and integer dynamics are the same up to
   the floor rounding of the decays);
-- du, dv are the Loihi integers of the config (1023 and 512: u *= 0.75, v *= 0.875 per step); no bias.
+- du, dv are the Loihi integers of the config (4095 and 512: u is the step's input, v *= 0.875 per step); no bias.
 Pooling: each 2x2 stride-2 pool is a Conv2d with a fixed kernel (weight 1 from the 4 pixels of the
 same channel) onto memoryless LIF neurons (du = dv = 4095, vth = 0): the neuron spikes exactly
 when any of its 4 inputs spiked, the spike OR that training uses (scnn.or_pool).
@@ -94,6 +94,19 @@ def load_weights(path: str | Path | None = None) -> Weights:
     m["channels"] = tuple(m["channels"])
     ws = tuple(z[f"{n}_half"].astype(np.int32) * 2 for n in LAYERS)
     return Weights(ws, tuple(int(v) for v in z["vth"]), ModelConfig(**m), json.loads(str(z["meta"])))
+
+
+def retime(weights: Weights, du: int) -> Weights:
+    """`weights` with the synaptic current decay `du` (Loihi integer), thresholds scaled so that a
+    constant input drives each layer to the same voltage relative to threshold as before.
+
+    The current settles at a / du_f (du_f = (du + 1) / 4096), so v / vth is unchanged when vth scales
+    with du_f_old / du_f_new. A shorter current memory (du = 4095: u is this step's input) makes the
+    classifier forget a view within a step of the next one instead of ~30 steps later.
+    """
+    f = (weights.model.du + 1) / (du + 1)
+    vth = tuple(max(1, int(round(v * f))) for v in weights.vth)
+    return weights._replace(vth=vth, model=dataclasses.replace(weights.model, du=du))
 
 
 def float_params(weights: Weights) -> dict:

@@ -39,7 +39,7 @@ class ModelConfig:
     hidden: int = dataclasses.field(default=512, metadata=rng(1, 4096))   # dense 1 (paper: 512)
     n_classes: int = dataclasses.field(default=4, metadata=rng(2, 64))
     size: int = dataclasses.field(default=40, metadata=rng(4, 1024))      # input side (paper: 40)
-    du: int = dataclasses.field(default=1023, metadata=rng(0, 4095))      # Loihi du: u *= 3072/4096
+    du: int = dataclasses.field(default=4095, metadata=rng(0, 4095))      # Loihi du: 4095 = no current memory
     dv: int = dataclasses.field(default=512, metadata=rng(0, 4095))       # Loihi dv: v *= 3584/4096
     surrogate_alpha: float = dataclasses.field(default=1.0, metadata=rng(0.0, 100.0))
     surrogate_beta: float = dataclasses.field(default=3.0, metadata=rng(0.01, 100.0))

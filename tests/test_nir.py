@@ -176,9 +176,10 @@ def test_classifier_export_is_a_typed_nir_graph(classifier_file):
     wt = networks.classifier().net.spec.populations
     c1 = g.nodes["cls_c1"]
     assert c1.metadata["loihi"]["vth"] == wt["cls_c1"].vth
-    assert (c1.metadata["loihi"]["du"], c1.metadata["loihi"]["dv"]) == (1023, 512)
-    np.testing.assert_allclose(c1.tau_syn, DT / 0.25)
-    np.testing.assert_allclose(c1.tau_mem, DT / 0.125)
+    du, dv = wt["cls_c1"].du, wt["cls_c1"].dv
+    assert (c1.metadata["loihi"]["du"], c1.metadata["loihi"]["dv"]) == (du, dv) == (4095, 512)
+    np.testing.assert_allclose(c1.tau_syn, DT / ((du + 1) / 4096))   # du 4095: the current lasts one step
+    np.testing.assert_allclose(c1.tau_mem, DT / (dv / 4096))
     np.testing.assert_allclose(DT / c1.tau_syn * c1.w_in, 1.0)  # one weight unit adds one unit of u
     assert g.nodes["cls_in->cls_c1"].metadata["neurojax"]["sign_mode"] == "mixed"
     assert g.metadata["neurojax"]["dt"] == DT and g.metadata["neurojax"]["not_expressible"] == {}

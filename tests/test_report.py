@@ -12,7 +12,8 @@ from neurojax.sweeps import store as sweep
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 FOLDERS = sorted(str(p.parent.relative_to(RESULTS)) for p in RESULTS.rglob("summary.json")
-                 if (p.parent / "records.csv").is_file())
+                 if (p.parent / "records.csv").is_file() and "n_trials" in json.loads(p.read_text()))
+HARVESTS = sorted(p.parent for p in RESULTS.rglob("summary.json") if "views_per_socket" in json.loads(p.read_text()))
 # Folders written before the outline and 4 mm rules, offset_success_mm and by_target existed: their
 # summaries are checked on the keys they have, and their records get the two rules derived.
 OLD_FORMAT = {"trials16_sepgate_cpu_full"} | {f"archive/{n}" for n in (
@@ -27,6 +28,13 @@ def test_committed_summary_equals_its_records(name):
     assert report.summary_differences(committed, run.summary) == []
     assert ("servo_success_rate_outline" not in committed) == (name in OLD_FORMAT)
     assert run.derived_rules == (name in OLD_FORMAT)
+
+
+@pytest.mark.parametrize("folder", HARVESTS, ids=lambda p: p.name)
+def test_committed_harvest_summary_equals_its_parts(folder):
+    from neurojax.experiments.classifier import harvest
+    committed = json.loads((folder / "summary.json").read_text())
+    assert {k: committed[k] for k in ("views", "trials", "views_per_socket")} == harvest.summary(harvest.load([folder]))
 
 
 def test_old_format_list_names_committed_folders():

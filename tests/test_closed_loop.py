@@ -19,7 +19,9 @@ def records():
 
 
 def test_trials_reach_the_board(records):
-    assert sum(r["contact"] for r in records) >= 3
+    # 30 s CPU-rig trials reach a contact 68 % of the time (87 / 128, docs/results/classifier_inloop/seeds300000):
+    # at that rate 2 of 4 hold with 90 % probability, while a broken env reaches none
+    assert sum(r["contact"] for r in records) >= 2
     assert not any(r["bad"] for r in records)
 
 

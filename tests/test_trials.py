@@ -132,9 +132,13 @@ def test_summary_has_every_rule_overall_and_per_target(tmp_path, env):
     rows = [(True, True, True, 2.0), (True, True, False, 6.0), (True, False, False, 10.0), (False, False, False, 30.0)]
     recs = [{"trial": k, "seed": k, "target": ("usb", "hdmi")[k % 2], "success": s, "success_outline": o,
              "success_4mm": m, "contact": True, "contact_socket": "", "contact_x_mm": 0.0, "contact_y_mm": 0.0,
-             "offset_mm": off, "time_to_contact_s": 10.0, "n_classifications": 2, "n_correct": 1, "bad": False,
+             "offset_mm": off, "time_to_contact_s": 10.0, "n_classifications": 2, "n_correct": 2 - k % 2, "bad": False,
              "energy_mj": float("nan")} for k, (s, o, m, off) in enumerate(rows)]
     s = cmd.summarize(recs)
+    assert s["classification_accuracy"]["value"] == 0.75 and s["classification_accuracy"]["n"] == 8
+    assert s["by_target"]["usb"]["classification_accuracy"]["value"] == 1.0   # usb answers 2 of 2, hdmi 1 of 2
+    assert s["by_target"]["hdmi"]["classification_accuracy"] == {"value": 0.5, "ci95": [pytest.approx(0.15, abs=0.01),
+                                                                                   pytest.approx(0.85, abs=0.01)], "n": 4}
     assert [s[k]["value"] for k in cmd.SUCCESS_RULES] == [0.75, 0.5, 0.25]
     assert all(s[k]["n"] == 4 and len(s[k]["ci95"]) == 2 for k in cmd.SUCCESS_RULES)
     assert s["offset_success_mm"]["value"] == pytest.approx(6.0) and s["offset_success_mm"]["n"] == 3

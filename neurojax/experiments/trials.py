@@ -150,10 +150,7 @@ def summarize(records: list[dict]) -> dict:
                                   "contact_rate": ("rate", "contact"),
                                   "bad_rate": ("rate", "bad"),
                                   "energy_mj": ("mean", "energy_mj")})
-    k = sum(int(r["n_correct"]) for r in records)
-    n = sum(int(r["n_classifications"]) for r in records)
-    lo, hi = stats.wilson_ci(k, n) if n >= stats.MIN_N else (float("nan"), float("nan"))
-    s["classification_accuracy"] = {"value": k / n if n else float("nan"), "ci95": [lo, hi], "n": n}
+    s["classification_accuracy"] = classification_cell(records)
     if records and "inserted" in records[0]:
         s.update(stats.summarize(records, {
             "insertion_success_rate": ("rate", "inserted"),
@@ -162,8 +159,20 @@ def summarize(records: list[dict]) -> dict:
             "peak_force_n": stats.Metric("peak_force_n", "mean", where="contact")}))
     return {"n_trials": len(records), **{key: s[key] for key in SUMMARY_KEYS},
             **{key: s[key] for key in EXTRA_KEYS}, **{key: s[key] for key in INSERTION_KEYS if key in s},
-            "by_target": stats.summarize(records, rules, by="target"),
+            "by_target": {g: {**cells, "classification_accuracy": classification_cell(
+                              [r for r in records if r["target"] == g])}
+                          for g, cells in stats.summarize(records, rules, by="target").items()},
             "paper_simulated": PAPER}
+
+
+def classification_cell(records: list[dict]) -> dict:
+    """In-loop classification: the read-out's right answers over all its answers during the search
+    (pooled over trials), with a Wilson 95 % interval."""
+    from neurojax.experiments import stats
+    k = sum(int(r["n_correct"]) for r in records)
+    n = sum(int(r["n_classifications"]) for r in records)
+    lo, hi = stats.wilson_ci(k, n) if n >= stats.MIN_N else (float("nan"), float("nan"))
+    return {"value": k / n if n else float("nan"), "ci95": [lo, hi], "n": n}
 
 
 def format_table(summary: dict) -> str:

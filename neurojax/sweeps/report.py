@@ -201,13 +201,18 @@ def headline_rows(run: Run) -> list[list[str]]:
 
 
 def target_rows(run: Run) -> list[list[str]]:
-    """Per target: trials, successes under each rule (k / n, %), and the outcome counts."""
+    """Per target: trials, successes under each rule (k / n, %), the in-loop classification and the
+    outcome counts."""
     rows = []
     for g, cells in run.summary["by_target"].items():
         recs = [r for r in run.records if r["target"] == g]
         counts = Counter(map(outcome, recs))
-        rules = [f"{round(c['value'] * c['n'])} / {c['n']} ({c['value'] * 100:.0f} %)" for c in cells.values()]
-        rows.append([str(g), str(len(recs)), *rules, ", ".join(f"{counts[o]} {o}" for o in OUTCOMES[1:] if counts[o])])
+        rules = [f"{round(cells[k]['value'] * cells[k]['n'])} / {cells[k]['n']} ({cells[k]['value'] * 100:.0f} %)"
+                 for k in RULE_TEXT]
+        cls = cells["classification_accuracy"]
+        cls_text = f"{cls['value'] * 100:.0f} % (n = {cls['n']})" if cls["n"] else "-"
+        rows.append([str(g), str(len(recs)), *rules, cls_text,
+                     ", ".join(f"{counts[o]} {o}" for o in OUTCOMES[1:] if counts[o])])
     return rows
 
 
@@ -218,7 +223,7 @@ def report_text(run: Run, markdown: bool = False) -> str:
     head = f"{run.path}: {len(run.records)} trials, {_seeds_text(run)}"
     parts = [f"**{head}**" if markdown else head,
              table(["metric", "neurojax (95 % CI)", "n", "paper (sim.)"], headline_rows(run), markdown),
-             table(["target", "trials", *(SHORT_RULE[k].format(r=r) for k in RULE_TEXT), "failures"],
+             table(["target", "trials", *(SHORT_RULE[k].format(r=r) for k in RULE_TEXT), "classification", "failures"],
                    target_rows(run), markdown),
              describe(run.provenance)]
     if run.derived_rules:

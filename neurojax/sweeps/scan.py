@@ -429,7 +429,7 @@ def robot_chunk_runner(keys: Sequence[str], build_env: Callable[[list[str]], Any
     (seeds x targets); on MJX the chunk's points of one structure run as one vmapped program
     (`neurojax.experiments.closed_loop.run_envs`); the row holds `experiments.trials.summarize`'s
     success rates under the three rules, classification accuracy, offsets and time (values; 95 % intervals
-    as lists), and `by_target`: target -> rule -> success rate."""
+    as lists), and `by_target`: target -> rule -> success rate (and -> classification_accuracy)."""
     from neurojax.experiments.trials import summarize
     from neurojax.experiments import closed_loop as rtrial
 

@@ -160,7 +160,7 @@ def summarize(records: list[dict]) -> dict:
     return {"n_trials": len(records), **{key: s[key] for key in SUMMARY_KEYS},
             **{key: s[key] for key in EXTRA_KEYS}, **{key: s[key] for key in INSERTION_KEYS if key in s},
             "by_target": {g: {**cells, "classification_accuracy": classification_cell(
-                              [r for r in records if r["target"] == g])}
+                              [r for r in records if r.get("target") == g])}
                           for g, cells in stats.summarize(records, rules, by="target").items()},
             "paper_simulated": PAPER}
 

@@ -252,7 +252,7 @@ def test_shipped_classifier_on_the_committed_views():
     assert np.mean(pred == z["labels"]) >= 0.95
 
 
-def test_retimed_classifier_forgets_a_view_at_once():
+def test_retimed_classifier_forgets_a_view_at_once(tmp_path):
     """With the current decay retimed to du = 4095 the hidden layer stops within a step of the
     pipeline latency after its input ends; the du = 1023 network goes on for 10 steps or more."""
     z = np.load(Path(__file__).parent / "data" / "classifier_set.npz")
@@ -265,17 +265,11 @@ def test_retimed_classifier_forgets_a_view_at_once():
     assert fast.vth == tuple(max(1, round(v / 4)) for v in slow.vth)
     tails = {}
     for name, w in (("slow", slow), ("fast", fast)):
-        fc1 = deploy.run_fixed(ev, _saved(w), probes=("cls_fc1.s",))["cls_fc1.s"]
+        deploy.save(w, tmp_path / f"{name}.npz")
+        fc1 = deploy.run_fixed(ev, tmp_path / f"{name}.npz", probes=("cls_fc1.s",))["cls_fc1.s"]
         last = [np.flatnonzero(f.reshape(len(f), -1).any(1))[-1] + 1 for f in fc1]   # 1-based last spiking step
         tails[name] = min(last) - T                                                  # steps after the input ended
     assert tails["fast"] <= deploy.LATENCY - 1 and tails["slow"] >= deploy.LATENCY - 2 + 10, tails
-
-
-def _saved(w):
-    import tempfile
-    path = Path(tempfile.mkdtemp()) / "w.npz"
-    deploy.save(w, path)
-    return path
 
 
 def test_train_init_weights_of_another_decay_are_retimed(tiny):

@@ -38,7 +38,6 @@ class Views(NamedTuple):
     trial: np.ndarray   # int32[n], index of the trial's part in the harvest
     seed: np.ndarray    # int64[n], the trial's seed
     target: np.ndarray  # int8[n], the trial's target (SOCKETS index)
-    tip: np.ndarray     # float32[n, 3], the plug tip after the step (m, world)
 
 
 def peak_labels(env, selective: np.ndarray, tip: np.ndarray, peak_min: int, max_px: float = 8.0) -> np.ndarray:
@@ -120,7 +119,7 @@ def load(folders: Sequence[str | Path], seeds: Sequence[int] | None = None) -> V
             for row in csv.DictReader(f):
                 if seeds is None or int(row["seed"]) in seeds:
                     parts.append(folder / row["part"])
-    gated, label, step, trial, seed, target, tip = [], [], [], [], [], [], []
+    gated, label, step, trial, seed, target = [], [], [], [], [], []
     for k, p in enumerate(parts):
         if not p.is_file():
             raise ValueError(f"{p}: harvest part missing (rerun `neurojax harvest --resume`)")
@@ -132,11 +131,9 @@ def load(folders: Sequence[str | Path], seeds: Sequence[int] | None = None) -> V
         trial.append(np.full(n, k, np.int32))
         seed.append(np.full(n, int(z["seed"]), np.int64))
         target.append(np.full(n, int(z["target"]), np.int8))
-        tip.append(z["tip"].astype(np.float32).reshape(n, 3))
     if not parts:
-        return Views(np.zeros((0, 40, 40), bool), *(np.zeros(0, d) for d in (np.int8, np.int32, np.int32, np.int64, np.int8)),
-                     np.zeros((0, 3), np.float32))
-    return Views(*(np.concatenate(a) for a in (gated, label, step, trial, seed, target, tip)))
+        return Views(np.zeros((0, 40, 40), bool), *(np.zeros(0, d) for d in (np.int8, np.int32, np.int32, np.int64, np.int8)))
+    return Views(*(np.concatenate(a) for a in (gated, label, step, trial, seed, target)))
 
 
 def windows(v: Views, bins: int, min_spikes: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -14,7 +14,7 @@ from neurojax.paper import load_config
 from neurojax.paper.relational import gating
 
 CFG = load_config()
-CORE = load_config(overrides=['memory.source="selective"'])  # the DNF core without the relational gate
+CORE = load_config(overrides=['memory.source="selective"', "memory.from_selective=8", "memory.from_cod=0"])  # the paper's DNF core
 RELAY = NeuronConfig(model="lif", du=4095, dv=4095, vth=0)  # spikes exactly where its input is on
 
 
@@ -69,6 +69,28 @@ def test_memory_keeps_a_bump_after_the_peak_is_gone():
     x[:20, 38:43, 38:43] = True
     out = simulate(comp, {"x": x}, ["memory"], 80)["memory"]
     assert out[70:, 36:45, 36:45].any() and not out[70:, :30].any()
+
+
+def test_memory_commits_the_gated_place_only_when_the_cod_fires():
+    """The gate's box alone leaves the memory silent (weight 7: v settles below vth); the CoD's one
+    spike commits what the gate holds at that moment, and the bump outlives the gate."""
+    shape = (80, 80)
+    comp = merge(relay("gate", "x", shape), relay("eb1_cod", "cod", (1,)), memory(CFG.memory, shape),
+                 Component({"selective": RELAY.spec(shape)}, ()))
+    x = np.zeros((90, 80, 80), bool)
+    x[:40, 50:71, 50:71] = True   # the gate's 21x21 box around (60, 60) for 40 steps
+    x[:40, 10:31, 10:31] = True   # and one around (20, 20)
+    for cod_step in (None, 30):
+        cod = np.zeros((90, 1), bool)
+        if cod_step is not None:
+            cod[cod_step] = True
+            x[cod_step - 5:, 10:31, 10:31] = False   # that gate closed before the CoD
+        out = simulate(comp, {"x": x, "cod": cod}, ["memory"], 90)["memory"]
+        if cod_step is None:
+            assert not out.any()
+        else:
+            assert not out[:cod_step].any() and out[80:, 55:66, 55:66].any()
+            assert not out[:, :40, :40].any() and not out[80:, :45].any()
 
 
 def test_gate_passes_only_the_selected_socket():

@@ -49,6 +49,7 @@ class MemoryConfig:
     from_selective: int = dataclasses.field(default=8, metadata=rng(-256, 255))
     to_selective: int = dataclasses.field(default=-5, metadata=rng(-256, 255))
     source: str = dataclasses.field(default="selective", metadata=choices("selective", "gate"))
+    from_cod: int = dataclasses.field(default=0, metadata=rng(0, 255))
 
 
 def _field(name: str, neuron: NeuronConfig, kernel: KernelConfig, shape) -> Component:
@@ -74,4 +75,5 @@ def memory(cfg: MemoryConfig, shape) -> Component:
     field = _field("memory", cfg.neuron, cfg.kernel, shape)
     return Component(field.populations, field.connections + (
         Connect(cfg.source, "memory", OneToOne(weight=cfg.from_selective)),
-        Connect("memory", "selective", OneToOne(weight=cfg.to_selective))))
+        Connect("memory", "selective", OneToOne(weight=cfg.to_selective)))
+        + ((Connect("eb1_cod", "memory", OneToAll(weight=cfg.from_cod)),) if cfg.from_cod else ()))

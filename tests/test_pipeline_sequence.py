@@ -26,23 +26,22 @@ def test_usb_is_found_first_and_the_actor_points_bottom_right(usb):
 
 
 def test_ethernet_is_found_after_mismatches_and_the_memory_moves_the_peak():
-    """Seeds 0..7: the peak visits other sockets first, each CoD moves it on, and most runs end on ethernet,
-    having visited each socket once, with the CoS after the first CoD and the actor pointing bottom-left
-    once EB2 has run. (A run whose first answer comes early can revisit its first socket: the memory
-    DNF had not yet held it; docs/classifier.md, "Shipped weights".)"""
+    """Seeds 0..7, 400 steps (as `neurojax reproduce`): the peak visits other sockets first, each CoD
+    commits its socket to memory and moves the peak on, and most runs end on ethernet, having visited
+    each socket once, with the CoS after the first CoD and the actor pointing bottom-left once EB2 has run."""
     from neurojax.experiments import reproduce as rp
     from neurojax.paper import load_config
-    rows = rp.run(load_config(None, ['run.scene="rig_cpu.toml"']), list(range(8)), ["ethernet"], 300, batch=8)
+    rows = rp.run(load_config(None, ['run.scene="rig_cpu.toml"']), list(range(8)), ["ethernet"], 400, batch=8)
     found = [r for r in rows if r["final_selection"] == "ethernet"]
     assert len(found) >= 5 and sum(r["cos_step"] is not None for r in found) >= 4
     for r in rows:
         assert r["first_cod_step"] is not None
     for r in found:
         assert len(r["visited"]) == len(set(r["visited"])) and r["visited"][-1] == "ethernet" and len(r["visited"]) >= 2
-        if r["cos_step"] is None:    # the answer "ethernet" can come after the 300 steps
+        if r["cos_step"] is None:    # the answer "ethernet" can come after the 400 steps
             continue
         assert r["first_cod_step"] < r["cos_step"]
-        if r["cos_step"] < 280:   # EB2 starts 8 steps after the CoS; the actor then needs the peak's spikes
+        if r["cos_step"] < 380:   # EB2 starts 8 steps after the CoS; the actor then needs the peak's spikes
             assert r["actor_output"] == [0, 1, 0, 0, 1]
 
 

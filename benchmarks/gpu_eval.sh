@@ -12,7 +12,7 @@
 #              harvest, and run 128 closed-loop trials with it (seeds 300000, as ablate's `paper`)
 #   envtest    tests/test_env.py (the MJX environment, stacked scan points) on the GPU
 #   ablate     the circuits the paper does not have, each turned off, 128 trials each on development
-#              seeds (--seed 300000, full rig, 30 s): variants named in ABLATE (default: all five)
+#              seeds (--seed 300000, full rig, 30 s): variants named in ABLATE (default: all six)
 # Usage: OUT=DIR [STAGES="eval250 reproduce"] [LIMIT=585] bash benchmarks/gpu_eval.sh
 # Needs mujoco and mujoco-mjx 4.1 importable (wheels in .whl/ are installed to /tmp/site if present).
 # Outputs: DIR/gpu_eval.tgz (re-packed after each stage) and each stage's console log; the JAX
@@ -81,9 +81,10 @@ for stage in $STAGES; do
         --set "classifier.weights=\"$W/inloop.npz\"" > "$W/inloop_trials.log" 2>&1
       tail -8 "$W/inloop_trials.log" ;;
     ablate)
-      for v in ${ABLATE:-paper no_latch_y no_latch no_tracking no_eb2_extra}; do
+      for v in ${ABLATE:-paper no_memory_commit no_latch_y no_latch no_tracking no_eb2_extra}; do
         case $v in
           paper) set -- ;;
+          no_memory_commit) set -- --set memory.from_cod=0 memory.from_selective=8 ;;
           no_latch_y) set -- --set actor.latch_to_y=0 ;;
           no_latch) set -- --set actor.latch_weight=0 ;;
           no_tracking) set -- --set tracking.period=0 ;;

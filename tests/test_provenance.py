@@ -12,7 +12,7 @@ from neurojax.experiments import provenance as prov
 from neurojax.sweeps import store as sweep
 
 ROOT = Path(__file__).resolve().parents[1]
-KEYS = {"git_commit", "dirty", "neurojax_version", "config_sha256", "classifier_weights_sha256", "overrides",
+KEYS = {"git_commit", "dirty", "source_sha256", "neurojax_version", "config_sha256", "classifier_weights_sha256", "overrides",
         "versions", "device", "command"}
 
 
@@ -44,6 +44,25 @@ def test_git_state_of_this_checkout_and_outside_one(tmp_path):
     subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
     (tmp_path / "site").mkdir()
     assert prov.git_state(tmp_path / "site") == ("unknown", "unknown"), "a folder inside another repository"
+
+
+def test_source_hash_names_the_code_without_git(tmp_path):
+    """Two copies of the same sources hash alike, outside any checkout; one changed byte or a renamed
+    file changes the hash; files outside the two packages do not count."""
+    for name in ("a", "b"):
+        for pkg, text in (("neurojax", "x = 1\n"), ("robot", "y = 2\n")):
+            (tmp_path / name / pkg / "sub").mkdir(parents=True)
+            (tmp_path / name / pkg / "sub" / "m.py").write_text(text)
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert prov.source_sha256(a) == prov.source_sha256(b) and len(prov.source_sha256(a)) == 64
+    (b / "README.md").write_text("not code")
+    assert prov.source_sha256(a) == prov.source_sha256(b)
+    (b / "robot" / "sub" / "m.py").write_text("y = 3\n")
+    assert prov.source_sha256(a) != prov.source_sha256(b)
+    (b / "robot" / "sub" / "m.py").write_text("y = 2\n")
+    (b / "robot" / "sub" / "m.py").rename(b / "robot" / "sub" / "n.py")
+    assert prov.source_sha256(a) != prov.source_sha256(b)
+    assert _collect()["source_sha256"] == prov.source_sha256(ROOT)
 
 
 def test_missing_files_are_named(tmp_path):

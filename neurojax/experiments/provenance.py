@@ -20,7 +20,8 @@ from typing import Any
 UNKNOWN = "unknown"
 PACKAGES = {"jax": "jax", "jaxlib": "jaxlib", "mujoco": "mujoco", "mujoco_mjx": "mujoco-mjx",
             "numpy": "numpy", "flax": "flax"}
-RESUME_FIELDS = ("git_commit", "config_sha256", "classifier_weights_sha256")
+RESUME_FIELDS = ("git_commit", "source_sha256", "config_sha256", "classifier_weights_sha256")
+SOURCE_PACKAGES = ("neurojax", "robot")
 ALLOW_FLAG = "--allow-provenance-change"
 
 
@@ -40,6 +41,17 @@ def source_root() -> Path:
     """The folder holding the imported `neurojax` package (a checkout's root, or site-packages)."""
     import neurojax
     return Path(neurojax.__file__).resolve().parents[1]
+
+
+def source_sha256(root: Path | None = None) -> str:
+    """SHA-256 over the path and bytes of every .py file of the `neurojax` and `robot` packages under
+    `root`: names the code of a run where git cannot (an install, or a copied tree on a stale checkout)."""
+    root = Path(root or source_root()).resolve()
+    h = hashlib.sha256()
+    for pkg in SOURCE_PACKAGES:
+        for f in sorted((root / pkg).rglob("*.py")):
+            h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
 
 
 def _git(root: Path, *args: str) -> str | None:
@@ -141,13 +153,14 @@ def collect(configs: Mapping[str, str | Path | None], weights: str | Path | None
       one), e.g. {"paper.toml": args.config, "scene.toml": None}; weights: the pipeline config's
       `classifier.weights` ("" or None: the shipped weights); overrides: every `--set`;
       argv: the command (default sys.argv); root: the source checkout (default: neurojax's).
-    Returns: {git_commit, dirty, neurojax_version, config_sha256 {label: sha} (each file and the files it
-      extends), classifier_weights_sha256, overrides, versions, device, command}.
+    Returns: {git_commit, dirty, source_sha256, neurojax_version, config_sha256 {label: sha} (each file and
+      the files it extends), classifier_weights_sha256, overrides, versions, device, command}.
     """
     import neurojax
     commit, dirty = git_state(root)
     files = [f for name, p in configs.items() for f in config_chain(resolve_config(p, name))]
-    return {"git_commit": commit, "dirty": dirty, "neurojax_version": neurojax.__version__,
+    return {"git_commit": commit, "dirty": dirty, "source_sha256": source_sha256(root),
+            "neurojax_version": neurojax.__version__,
             "config_sha256": {config_label(p): sha256_file(p) for p in files},
             "classifier_weights_sha256": sha256_file(weights_path(weights)),
             "overrides": list(overrides), "versions": versions(), "device": device(),
@@ -201,6 +214,7 @@ def describe(provenance: Mapping | None) -> str:
     cfgs = ", ".join(f"{k} {v[:8]}" for k, v in (p.get("config_sha256") or {}).items())
     dev = p.get("device") or {}
     cmd = " ".join(p.get("command") or [])
-    return (f"provenance: commit {commit}{dirty}, neurojax {p.get('neurojax_version')}, {cfgs}, "
+    src = f", source {p['source_sha256'][:8]}" if p.get("source_sha256") else ""
+    return (f"provenance: commit {commit}{dirty}{src}, neurojax {p.get('neurojax_version')}, {cfgs}, "
             f"weights {str(p.get('classifier_weights_sha256'))[:8]}, {dev.get('platform')} "
             f"({dev.get('device_kind')}), jax {(p.get('versions') or {}).get('jax')}; command: {cmd}")

@@ -150,3 +150,22 @@ def test_command_is_recorded_as_typed():
     assert prov.command(["/venv/bin/neurojax", "run", "--seed", "3"]) == ["neurojax", "run", "--seed", "3"]
     assert prov.command(["/src/neurojax/__main__.py", "trials"]) == ["neurojax", "trials"]
     assert prov.command(["bench.py", "--n", "2"]) == ["bench.py", "--n", "2"]
+
+
+def test_reproduce_records_the_provenance_of_its_start(tmp_path, monkeypatch):
+    """The provenance names the code as the runs start: a checkout changed during a long run does not
+    relabel it."""
+    from neurojax.cli import main
+    from neurojax.experiments import reproduce as rp
+
+    calls = []
+    monkeypatch.setattr(prov, "home_run", lambda *a, **k: calls.append("provenance") or {"git_commit": "x"})
+
+    def run(*a, **k):
+        calls.append("run")
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(rp, "run", run)
+    with pytest.raises(RuntimeError, match="stop here"):
+        main(["reproduce", "--seeds", "1", "--steps", "2", "--out", str(tmp_path / "r")])
+    assert calls == ["provenance", "run"]

@@ -42,6 +42,7 @@ def main(args) -> int:
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     seeds = list(range(args.seed, args.seed + args.seeds))
+    prov = provenance.home_run(cfg, args.config, args.set)   # the code and configs as the runs start
 
     def runs(numerics: str) -> list[dict]:
         with Progress(len(seeds) * len(targets), "runs", f"reproduce ({numerics})") as bar:
@@ -61,7 +62,7 @@ def main(args) -> int:
     from neurojax.experiments.seeds import seed_set
     text = f"seeds {seeds[0]}..{seeds[-1]} per target ({seed_set(seeds)})\n\n" + text
     (args.out / "table.md").write_text(text + "\n")
-    provenance.write(args.out / "summary.json", provenance.home_run(cfg, args.config, args.set))
+    provenance.write(args.out / "summary.json", prov)
     print(text)
     print(f"outputs in {args.out}: {', '.join(n for n in OUTPUTS if (args.out / n).is_file())}")
     return 0

@@ -49,10 +49,11 @@ def main(args) -> int:
     if cfg.run.steps < 1:
         raise ValueError(f"--steps must be at least 1, got {cfg.run.steps}")
     check_dir(args.out, home.OUTPUTS, args.overwrite)
+    prov = provenance.home_run(cfg, args.config, args.set)   # the code and configs as the run starts
     events = {} if args.events is None else {"recording": home.load_recording(cfg, args.events, _event_options(args))}
     with Progress(cfg.run.steps, "steps", "run") as bar:
         result = home.run_and_report(cfg, args.out, on_step=bar.set, **events)
-    provenance.write(args.out / "summary.json", provenance.home_run(cfg, args.config, args.set))
+    provenance.write(args.out / "summary.json", prov)
     print(result["text"])
     return 0
 

@@ -2,6 +2,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -94,3 +95,30 @@ def test_lif_step_matches_reference_at_limits(n, cells, steps):
                                          n["period"], n["interval"], n["offset"], *ref[i], int(a[i]), t)
                 ref[i] = (ru, rv, re)
                 assert bool(s[i]) == rs and int(state.u[i]) == ru and int(state.v[i]) == rv, (t, i)
+
+
+@pytest.mark.parametrize("numerics", ["fixed", "float"])
+def test_static_neuron_shortcuts_equal_the_full_step(numerics):
+    """A spec with reset_interval 0 or 1 or refractory_period 0 lets the step skip the reset test, the
+    state read or the refractory hold: on random states and inputs the result equals the full step's."""
+    import jax.numpy as jnp
+    from neurojax.engine.neurons import float_lif, loihi_lif
+    from neurojax.engine.neurons.spec import LIF, LIFReset, reset_mode
+
+    model = loihi_lif if numerics == "fixed" else float_lif
+    rng = np.random.default_rng(0)
+    for spec in (LIF(64, du=800, dv=300, vth=5), LIFReset(64, du=1000, dv=3300, vth=3, reset_interval=1)):
+        p = model.params(spec)
+        s0 = model.init(spec)
+        scale = 1 if numerics == "fixed" else 1 / 64
+        s = s0._replace(u=jnp.asarray(rng.integers(-5000, 5000, 64) * scale, s0.u.dtype),
+                        v=jnp.asarray(rng.integers(0, 400, 64) * scale, s0.v.dtype))
+        a = jnp.asarray(rng.integers(-20, 40, 64), jnp.int32 if numerics == "fixed" else jnp.float32)
+        for t in (1, 2, 7):
+            full = model.step(p, s, a, jnp.int32(t))
+            fast = model.step(p, s, a, jnp.int32(t), resets=reset_mode(spec), refractory=False)
+            (s_full, st_full), (s_fast, st_fast) = full, fast
+            assert np.array_equal(s_full, s_fast) and s_full.any() and not s_full.all()
+            assert np.array_equal(st_full.u, st_fast.u) and np.array_equal(st_full.v, st_fast.v)
+            assert np.array_equal(st_fast.end, s.end)   # never read without a refractory period
+        assert reset_mode(spec) == ("always" if spec.reset_interval == 1 else "never")

@@ -20,7 +20,7 @@ from jax import Array
 from neurojax.engine import pytree
 from neurojax.engine.connections import Connection
 from neurojax.engine.neurons import float_lif, loihi_lif
-from neurojax.engine.neurons.spec import NeuronSpec, validate
+from neurojax.engine.neurons.spec import NeuronSpec, reset_mode, validate
 
 NUMERICS = ("fixed", "float")
 PROBE_VARS = ("s", "u", "v")
@@ -159,8 +159,9 @@ def _step(net: Network, params: NetParams, state: NetState, inputs: dict[str, Ar
         a[c.dst] = a[c.dst] + c.conn.apply(params.connections[name], x).astype(acc_dtype)
     model = _model(spec.numerics)
     neurons, spikes = {}, {}
-    for k in spec.populations:
-        spikes[k], neurons[k] = model.step(params.neurons[k], state.neurons[k], a[k], t)
+    for k, pop in spec.populations.items():
+        spikes[k], neurons[k] = model.step(params.neurons[k], state.neurons[k], a[k], t,
+                                           resets=reset_mode(pop), refractory=pop.refractory_period > 0)
     new_inputs = {k: jnp.asarray(inputs[k]).reshape(-1).astype(acc_dtype) for k in spec.inputs}
     outputs = {}
     for probe in spec.probes:

@@ -58,14 +58,23 @@ def init(spec: NeuronSpec, dtype=jnp.float32) -> FloatLIFState:
     return FloatLIFState(u, v, jnp.zeros((n,), jnp.int32))
 
 
-def step(p: FloatLIFParams, s: FloatLIFState, a: Array, t: Array) -> tuple[Array, FloatLIFState]:
-    """One floating-point step. a: float[n] input; t: int32 Lava time step. -> bool[n] spikes."""
-    k = jnp.maximum(p.reset_interval, 1)
-    reset = (p.reset_interval > 0) & (t % k == p.reset_offset % k)
-    u0 = jnp.where(reset, 0, s.u)
-    v0 = jnp.where(reset, 0, s.v)
+def step(p: FloatLIFParams, s: FloatLIFState, a: Array, t: Array, resets: str = "param",
+         refractory: bool = True) -> tuple[Array, FloatLIFState]:
+    """One floating-point step. a: float[n] input; t: int32 Lava time step. -> bool[n] spikes.
+
+    `resets` / `refractory`: the static shortcuts of `loihi_lif.step`.
+    """
+    u0, v0 = s.u, s.v
+    if resets == "always":
+        u0, v0 = jnp.zeros_like(u0), jnp.zeros_like(v0)
+    elif resets == "param":
+        k = jnp.maximum(p.reset_interval, 1)
+        reset = (p.reset_interval > 0) & (t % k == p.reset_offset % k)
+        u0, v0 = jnp.where(reset, 0, u0), jnp.where(reset, 0, v0)
     u = u0 * (1 - p.du) + a
-    v = jnp.where(s.end < t, v0 * (1 - p.dv) + u + p.bias, v0)
+    v = v0 * (1 - p.dv) + u + p.bias
+    if refractory:
+        v = jnp.where(s.end < t, v, v0)
     spiked = v > p.vth
-    end = jnp.where(spiked, t + p.refractory_period, s.end)
+    end = jnp.where(spiked, t + p.refractory_period, s.end) if refractory else s.end
     return spiked, FloatLIFState(u, jnp.where(spiked, 0, v), end)

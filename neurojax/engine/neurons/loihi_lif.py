@@ -57,14 +57,26 @@ def is_reset_step(p: LIFParams, t: Array) -> Array:
     return (p.reset_interval > 0) & (t % k == p.reset_offset % k)
 
 
-def step(p: LIFParams, s: LIFState, a: Array, t: Array) -> tuple[Array, LIFState]:
-    """One Loihi 2 step of every neuron. a: int32[n] input; t: int32 Lava time step. -> bool[n] spikes."""
-    reset = is_reset_step(p, t)
-    u0 = jnp.where(reset, 0, s.u)
-    v0 = jnp.where(reset, 0, s.v)
+def step(p: LIFParams, s: LIFState, a: Array, t: Array, resets: str = "param",
+         refractory: bool = True) -> tuple[Array, LIFState]:
+    """One Loihi 2 step of every neuron. a: int32[n] input; t: int32 Lava time step. -> bool[n] spikes.
+
+    Static shortcuts where the spec fixes the outcome (same values, fewer operations): `resets`
+    "never" (reset_interval 0) or "always" (reset_interval 1: u and v start every step at 0) instead
+    of testing the step; `refractory` False (refractory_period 0) leaves out the refractory hold
+    and leaves `end` as it was (without a refractory period it is never read).
+    """
+    u0, v0 = s.u, s.v
+    if resets == "always":
+        u0, v0 = jnp.zeros_like(u0), jnp.zeros_like(v0)
+    elif resets == "param":
+        reset = is_reset_step(p, t)
+        u0, v0 = jnp.where(reset, 0, u0), jnp.where(reset, 0, v0)
     u = fixed.wrap24(fixed.decay12(u0, p.du + 1) + (a << fixed.STATE_SCALE))
     bias = fixed.shift(p.bias_mant, p.bias_exp)
-    v = jnp.where(s.end < t, fixed.saturate(fixed.decay12(v0, p.dv) + u + bias), v0)
+    v = fixed.saturate(fixed.decay12(v0, p.dv) + u + bias)
+    if refractory:
+        v = jnp.where(s.end < t, v, v0)
     spiked = v > (p.vth << fixed.STATE_SCALE)
-    end = jnp.where(spiked, t + p.refractory_period, s.end)
+    end = jnp.where(spiked, t + p.refractory_period, s.end) if refractory else s.end
     return spiked, LIFState(u, jnp.where(spiked, 0, v), end)

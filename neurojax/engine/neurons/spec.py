@@ -35,6 +35,12 @@ class NeuronSpec:
         return math.prod(self.shape)
 
 
+def reset_mode(spec: NeuronSpec) -> str:
+    """The neuron step's static reset shortcut: "never" (reset_interval 0), "always" (1: every step
+    starts from u = v = 0) or "param" (test the step against the params' interval and offset)."""
+    return {0: "never", 1: "always"}.get(spec.reset_interval, "param")
+
+
 def _shape(shape) -> tuple[int, ...]:
     return (int(shape),) if np.isscalar(shape) else tuple(int(s) for s in shape)
 

@@ -71,9 +71,10 @@ def selective(cfg: SelectiveConfig, inh: InhibitorConfig, source: str, shape) ->
 
 def memory(cfg: MemoryConfig, shape) -> Component:
     """Memory DNF: excited one-to-one by the selective DNF (or by the relational gate, which spreads
-    the peak over its socket), inhibiting the selective DNF back one-to-one."""
+    the peak over its socket), inhibiting the selective DNF back one-to-one; with `from_cod` the EB1
+    CoD's spike lifts every memory neuron, committing the place the gate holds open at that moment."""
     field = _field("memory", cfg.neuron, cfg.kernel, shape)
+    commit = (Connect("eb1_cod", "memory", OneToAll(weight=cfg.from_cod)),) if cfg.from_cod else ()
     return Component(field.populations, field.connections + (
         Connect(cfg.source, "memory", OneToOne(weight=cfg.from_selective)),
-        Connect("memory", "selective", OneToOne(weight=cfg.to_selective)))
-        + ((Connect("eb1_cod", "memory", OneToAll(weight=cfg.from_cod)),) if cfg.from_cod else ()))
+        Connect("memory", "selective", OneToOne(weight=cfg.to_selective))) + commit)

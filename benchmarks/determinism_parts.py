@@ -1,0 +1,114 @@
+"""Which part of the closed-loop step gives different results from the same inputs on this device.
+
+Runs `--n` closed-loop trials (MJX physics, development seeds) for `--steps` control steps. At each
+step every part (camera + DVS bin, pipeline step, arm control step) is evaluated twice from the same
+inputs, and the two outputs compared leaf by leaf; a second rollout of the whole loop is compared
+with the first at the end. Prints, per part, the steps at which the two evaluations differed and the
+largest difference. Run it again under XLA_FLAGS=--xla_gpu_deterministic_ops=true to see what the
+flag fixes.
+
+    python benchmarks/determinism_parts.py --n 64 --steps 150
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from neurojax.experiments import closed_loop as trial
+from neurojax.experiments import env as E
+from neurojax.experiments import trials as cmd
+from neurojax.experiments.seeds import check_development_seeds
+from robot import arm as rarm
+from robot import event_camera
+
+
+def _diff(a, b) -> float:
+    """Largest absolute difference between two pytrees (0.0 when equal; inf on a NaN mismatch)."""
+    worst = 0.0
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        x, y = np.asarray(x), np.asarray(y)
+        if x.dtype.kind in "fc":
+            if not np.array_equal(np.isnan(x), np.isnan(y)):
+                return float("inf")
+            d = np.nan_to_num(np.abs(x.astype(np.float64) - y.astype(np.float64)))
+        else:
+            d = (x != y).astype(np.float64)
+        worst = max(worst, float(d.max(initial=0.0)))
+    return worst
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n", type=int, default=64)
+    ap.add_argument("--steps", type=int, default=150)
+    ap.add_argument("--seed", type=int, default=300000)
+    ap.add_argument("--rig", default="full")
+    ap.add_argument("--out", default=None, help="write the counts here as JSON")
+    a = ap.parse_args(argv)
+    check_development_seeds(range(a.seed, a.seed + a.n), "--seed")
+    env, _ = cmd.build_env(cmd.TrialsConfig(backend="mjx", rig=a.rig, time_limit_s=a.steps * 0.02))
+    items = cmd.make_items(a.n, "random", a.seed, env.pipe.classes)
+    (keys, user), n = trial._inputs(env, [it["seed"] for it in items], [it["target"] for it in items])
+
+    @jax.jit
+    def sense(env, s):
+        def one(s):
+            k_bins, _, k_trem = s.keys
+            t = (s.t + 1).astype(jnp.float32)
+            p = E.poses(env, s.cam_pos, s.cam_mat, k_trem, t)
+            return event_camera.frame_bin(env.board, env.cam, env.dvs_params, s.sensor,
+                                          jax.random.fold_in(k_bins, s.t + 1), p, kernel=env.kernel,
+                                          unroll=env.rig.dvs.unroll)
+        return jax.vmap(one)(s)
+
+    @jax.jit
+    def brain(env, s, events):
+        def one(s, ev):
+            inputs = {"events": ev, "user": s.user, "contact": jnp.reshape(s.contact, (1,))}
+            return env.pipe.net.step(env.pipe.net.params, s.net, inputs)[0]
+        return jax.vmap(one)(s, events)
+
+    @jax.jit
+    def body(env, s, actor):
+        return jax.vmap(lambda st, c, kv, t: rarm.step_mjx(env.arm, st, c, E.vibration(env, kv, t)))(
+            s.arm, actor, s.keys[:, 1], s.t + 1)
+
+    step = jax.jit(jax.vmap(partial(E.step, env)))
+    parts = {"camera+dvs": [], "pipeline": [], "physics": []}
+    worst = dict.fromkeys(parts, 0.0)
+    state = jax.jit(jax.vmap(partial(E.reset, env)))(keys, user)
+    start = state
+    for t in range(a.steps):
+        ev = [sense(env, state) for _ in range(2)]
+        net = [brain(env, state, ev[0][2]) for _ in range(2)]
+        actor = net[0].spikes["actor"].reshape(-1, 5).astype(jnp.int32)
+        arm = [body(env, state, actor) for _ in range(2)]
+        for name, (x, y) in (("camera+dvs", ev), ("pipeline", net), ("physics", arm)):
+            d = _diff(x, y)
+            if d:
+                parts[name].append(t)
+                worst[name] = max(worst[name], d)
+        state = step(state)
+    again = start
+    for _ in range(a.steps):
+        again = step(again)
+    whole = {"state": _diff(state, again), "records_fields": _diff(state.out, again.out)}
+    res = {"n": a.n, "steps": a.steps, "device": str(jax.devices()[0].device_kind),
+           "xla_deterministic_ops": "--xla_gpu_deterministic_ops=true" in os.environ.get("XLA_FLAGS", ""),
+           "parts": {k: {"steps_differing": len(v), "first": v[0] if v else None, "max_abs_diff": worst[k]}
+                     for k, v in parts.items()},
+           "rollout_twice_max_abs_diff": whole}
+    print(json.dumps(res, indent=1))
+    if a.out:
+        with open(a.out, "w") as f:
+            json.dump(res, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()

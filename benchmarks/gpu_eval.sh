@@ -69,6 +69,7 @@ for stage in $STAGES; do
         XLA_FLAGS="$x" /usr/bin/time -f "parts_$f wall %e s" timeout $(left 5) python3 benchmarks/determinism_parts.py \
           --n 64 --steps 150 --out "$W/parts_$f.json" > "$W/parts_$f.log" 2>&1
         tail -3 "$W/parts_$f.log"; cat "$W/parts_$f.json" 2>/dev/null | tr -d ' \n'; echo
+        cp "$W/parts_$f.json" "$W/parts_$f.log" "$OUT"/ 2>/dev/null
       done ;;
     harvest)
       for h in "train 512 0" "test 128 200000"; do set -- $h

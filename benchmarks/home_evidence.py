@@ -4,7 +4,8 @@ For each seed, one home-pose run (the `neurojax reproduce` events) with the user
 `--target`; over the steps where the selective peak sits on each socket (the timeline's rule: at
 least `run.peak_min` of its neurons in that socket's quadrant), it counts the gated field's spikes
 per step and the classifier's output spikes per step for each class. It also prints the read-out's
-equilibrium for the steadiest class: rate x weight / (1 - decay), against its threshold.
+equilibrium for the steadiest class (rate x weight / decay, against its threshold) and the input
+events per step in each socket's quadrant.
 
     python benchmarks/home_evidence.py --seed 400000 --seeds 10 --target ethernet --steps 400
 """
@@ -42,7 +43,8 @@ def main(argv=None):
     def run(key):
         def body(s, e):
             return net.step(net.params, s, {"events": e, "user": user, "contact": jnp.zeros((1,), bool)})
-        return jax.lax.scan(body, net.state, events_of(key, a.steps))[1]
+        events = events_of(key, a.steps)
+        return jax.lax.scan(body, net.state, events)[1], events
 
     ro = cfg.classifier.readout
     decay = ro.neuron.dv / 4096
@@ -50,8 +52,12 @@ def main(argv=None):
           f"(decay {decay:.3f} per step), vth {ro.neuron.vth}")
     print("seed     socket       steps  gated/step  classifier output spikes per step (" + ", ".join(classes)
           + ")  equilibrium of the top class")
+    quadrant = []
     for seed in range(a.seed, a.seed + a.seeds):
-        out = {k: np.asarray(v) for k, v in run(jax.random.PRNGKey(seed)).items()}
+        out, events = run(jax.random.PRNGKey(seed))
+        out = {k: np.asarray(v) for k, v in out.items()}
+        ev = np.asarray(events).reshape(a.steps, -1)
+        quadrant.append([ev[:, labels == k].sum(1).mean() for k in range(len(classes))])
         sel = out["selective.s"].reshape(a.steps, -1)
         per = np.stack([(sel & (labels == k)).sum(1) for k in range(len(classes))], 1)
         where = np.where(per.max(1) >= cfg.run.peak_min, per.argmax(1), -1)
@@ -65,6 +71,9 @@ def main(argv=None):
             eq = rate.max() * ro.from_classifier / decay
             print(f"{seed:<8d} {name:<12s} {int(on.sum()):5d}  {gated[on].mean():10.1f}  "
                   + "  ".join(f"{r:.2f}" for r in rate) + f"   {eq:5.1f} ({classes[int(rate.argmax())]})")
+    q = np.asarray(quadrant)
+    print("input events per step in each socket's quadrant, mean [min-max] over the seeds: "
+          + ", ".join(f"{n} {q[:, k].mean():.1f} [{q[:, k].min():.1f}-{q[:, k].max():.1f}]" for k, n in enumerate(classes)))
 
 
 if __name__ == "__main__":

@@ -20,7 +20,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurojax.experiments import closed_loop as trial
 from neurojax.experiments import env as E
 from neurojax.experiments import trials as cmd
 from neurojax.experiments.seeds import check_development_seeds
@@ -54,7 +53,8 @@ def main(argv=None):
     check_development_seeds(range(a.seed, a.seed + a.n), "--seed")
     env, _ = cmd.build_env(cmd.TrialsConfig(backend="mjx", rig=a.rig, time_limit_s=a.steps * 0.02))
     items = cmd.make_items(a.n, "random", a.seed, env.pipe.classes)
-    (keys, user), n = trial._inputs(env, [it["seed"] for it in items], [it["target"] for it in items])
+    keys = jnp.stack([jax.random.PRNGKey(it["seed"]) for it in items])
+    user = jnp.asarray(np.stack([env.pipe.user_input(it["target"]) for it in items]))
 
     @jax.jit
     def sense(env, s):

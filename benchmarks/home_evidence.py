@@ -1,8 +1,8 @@
 """How much classifier evidence a home-pose run's peak gives the read-out, per socket.
 
 For each seed, one home-pose run (the `neurojax reproduce` events) with the user asking for
-`--target`; over the steps where the selective peak sits on each socket (the timeline's rule: at
-least `run.peak_min` of its neurons in that socket's quadrant), it counts the gated field's spikes
+`--target`; over the steps where the selective peak sits on each socket (the timeline's rule,
+`timeline.peak_sockets`), it counts the gated field's spikes
 per step and the classifier's output spikes per step for each class. It also prints the read-out's
 equilibrium for the steadiest class (rate x weight / decay, against its threshold) and the input
 events per step in each socket's quadrant.
@@ -20,6 +20,7 @@ import numpy as np
 from neurojax.experiments.home_pose import load_rig, make_home_events, socket_labels
 from neurojax.experiments.seeds import check_development_seeds
 from neurojax.paper import build_pipeline, load_config
+from neurojax.paper.timeline import peak_sockets, socket_counts
 
 
 def main(argv=None):
@@ -35,7 +36,7 @@ def main(argv=None):
     rig = load_rig(cfg.run.scene)
     pipe = build_pipeline(cfg, "fixed", probes=("selective.s", "gated.s", "cls_out.s"))
     net, classes = pipe.net, pipe.classes
-    labels = socket_labels(rig, cfg.input.shape).reshape(-1)
+    labels = socket_labels(rig, cfg.input.shape)
     events_of = make_home_events(rig)
     user = jnp.asarray(pipe.user_input(a.target))
 
@@ -56,11 +57,8 @@ def main(argv=None):
     for seed in range(a.seed, a.seed + a.seeds):
         out, events = run(jax.random.PRNGKey(seed))
         out = {k: np.asarray(v) for k, v in out.items()}
-        ev = np.asarray(events).reshape(a.steps, -1)
-        quadrant.append([ev[:, labels == k].sum(1).mean() for k in range(len(classes))])
-        sel = out["selective.s"].reshape(a.steps, -1)
-        per = np.stack([(sel & (labels == k)).sum(1) for k in range(len(classes))], 1)
-        where = np.where(per.max(1) >= cfg.run.peak_min, per.argmax(1), -1)
+        quadrant.append(socket_counts(np.asarray(events), labels, len(classes)).mean(0))
+        where = peak_sockets(socket_counts(out["selective.s"], labels, len(classes)), cfg.run.peak_min)
         gated = out["gated.s"].reshape(a.steps, -1).sum(1)
         cls = out["cls_out.s"].reshape(a.steps, -1)
         for k, name in enumerate(classes):

@@ -19,7 +19,7 @@
 #              seeds (--seed 300000, full rig, 30 s): variants named in ABLATE (default: all six)
 # Usage: OUT=DIR [STAGES="eval250 reproduce"] [LIMIT=585] bash benchmarks/gpu_eval.sh
 # Needs mujoco and mujoco-mjx 4.1 importable (wheels in .whl/ are installed to /tmp/site if present).
-# Outputs: DIR/gpu_eval.tgz (re-packed after each stage) and each stage's console log; the JAX
+# Outputs: DIR/gpu_eval.tgz (re-packed after each stage: each stage's console log and outputs); the JAX
 # persistent compilation cache lives in /tmp/jaxcache, so later stages show the warm start-up time.
 set -u
 OUT=${OUT:-runs/gpu_eval}; mkdir -p "$OUT"
@@ -69,7 +69,6 @@ for stage in $STAGES; do
         XLA_FLAGS="$x" /usr/bin/time -f "parts_$f wall %e s" timeout $(left 5) python3 benchmarks/determinism_parts.py \
           --n 64 --steps 150 --out "$W/parts_$f.json" > "$W/parts_$f.log" 2>&1
         tail -3 "$W/parts_$f.log"; cat "$W/parts_$f.json" 2>/dev/null | tr -d ' \n'; echo
-        cp "$W/parts_$f.json" "$W/parts_$f.log" "$OUT"/ 2>/dev/null
       done ;;
     harvest)
       for h in "train 512 0" "test 128 200000"; do set -- $h
@@ -122,6 +121,5 @@ for stage in $STAGES; do
       tail -14 "$W/reproduce.log" ;;
   esac
   pack
-  cp "$W"/*.log "$OUT"/ 2>/dev/null
 done
 echo "done at $(( $(date +%s) - T0 )) s"

@@ -22,7 +22,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="train on in-loop views from `neurojax harvest` folders (windows of data.bins steps) "
                         "instead of generated scenes; the weights kept are the epoch best on the validation split")
     p.add_argument("--val-fraction", type=float, default=0.2,
-                   help="with --harvest: the share of harvested trials (by seed) held out for choosing the epoch")
+                   help="with --harvest: the share of each folder's harvested trials (its last seeds) held out "
+                        "for choosing the epoch")
     p.add_argument("--synthetic", type=int, default=0, metavar="N",
                    help="with --harvest: mix in N generated samples (the config's scenes) with the harvested ones")
     p.add_argument("--out", type=Path, default=None,
@@ -99,10 +100,9 @@ def harvested_data(cfg, folders, val_fraction: float, synthetic: int):
     from neurojax.experiments.classifier import harvest, train
     if not 0.0 <= val_fraction < 1.0:
         raise ValueError(f"--val-fraction {val_fraction}: allowed 0 <= f < 1")
-    x, y, seeds = harvest.windows(harvest.load(folders), cfg.data.bins)
+    x, y, seeds, val = harvest.folder_windows(folders, cfg.data.bins, val_fraction)
     if not len(x):
         raise ValueError(f"{', '.join(map(str, folders))}: no harvested windows of {cfg.data.bins} steps")
-    val = harvest.split_by_seed(seeds, val_fraction)
     note = (f"harvested windows: {int((~val).sum())} for training, {int(val.sum())} for validation "
             f"(trial seeds {seeds.min()}..{seeds.max()})")
     xt, yt = x[~val], y[~val]

@@ -8,10 +8,13 @@ pose (the tip's position plus the mount offset; the controller holds the home or
 the nearest socket within `max_px` field pixels is the label (else -1). A harvest folder holds one
 compressed part per trial (`parts/trial_NNNNNN.npz`, the steps with a label) and
 the records of the sweep store (`records.csv`, `meta.json`), so a harvest resumes like `trials`.
+Home-pose harvests (`home_chunk_runner`) hold the same views of the arm at rest: one part per seed
+with the runs of each target asked for, the label from the peak and the sockets' home-pose boxes.
 
 Part arrays (docs/classifier.md, "In-loop data"): gated uint8[n, 200] (np.packbits of the 40x40
 field), label int8[n] (index into SOCKETS), step int32[n] (1-based control step), tip float32[n, 3]
-(m, world), and the trial's seed, target and peak_min.
+(m, world; closed-loop parts), and the trial's seed, target (home-pose parts: int8[n], the target
+of each view's run) and peak_min.
 """
 from __future__ import annotations
 
@@ -108,6 +111,75 @@ def chunk_runner(env, out: Path, peak_min: int | None = None, max_px: float = 8.
     return run_chunk
 
 
+def home_labels(selective: np.ndarray, centres: np.ndarray, peak_min: int, max_px: float = 8.0) -> np.ndarray:
+    """int8[T]: the socket under the selective peak at each step of a home-pose run (-1: none).
+
+    selective bool[T, H, W]; centres f[4, 2] the sockets' (x, y) centres in field pixels at the home
+    pose. The rule of `peak_labels` with the camera at rest.
+    """
+    T, H, W = selective.shape
+    sel = selective.reshape(T, -1).astype(np.float64)
+    n = sel.sum(1)
+    r, c = (np.mgrid[0:H, 0:W] + 0.5).reshape(2, -1)
+    out = np.full(T, -1, np.int8)
+    idx = np.flatnonzero(n >= peak_min)
+    if not len(idx):
+        return out
+    cy, cx = (sel[idx] @ r) / n[idx], (sel[idx] @ c) / n[idx]
+    d = np.hypot(centres[:, 0] - cx[:, None], centres[:, 1] - cy[:, None])
+    k = np.argmin(d, axis=1)
+    near = d[np.arange(len(idx)), k] <= max_px
+    out[idx[near]] = k[near]
+    return out
+
+
+def home_chunk_runner(cfg, rig: camera.RigConfig, out: Path, steps: int, targets: Sequence[str], max_px: float = 8.0,
+                      numerics: str | None = None):
+    """run_chunk for `sweeps.store.run_sweep` over home-pose seeds: each item's events (seed `item["seed"]`)
+    run the pipeline of config `cfg` once per target; one part per item holds the labelled views of all."""
+    from neurojax.experiments.home_pose import make_home_events, socket_boxes
+    from neurojax.paper.wiring import build_pipeline
+    pipe = build_pipeline(cfg, numerics, probes=("selective.s", f"{GATED}.s"))
+    if GATED not in pipe.net.spec.populations:
+        raise ValueError(f"the pipeline has no population {GATED!r} to harvest")
+    net, pm = pipe.net, cfg.run.peak_min
+    boxes = socket_boxes(rig, cfg.input.shape)
+    centres = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2], axis=1)
+    events_of = make_home_events(rig)
+    users = jax.numpy.asarray(np.stack([pipe.user_input(t) for t in targets]))
+    no_contact = jax.numpy.zeros((1,), bool)
+
+    def one(events, user):
+        def body(s, ev):
+            return net.step(net.params, s, {"events": ev, "user": user, "contact": no_contact})
+        return jax.lax.scan(body, net.state, events)[1]
+
+    go = jax.jit(jax.vmap(lambda key: jax.vmap(lambda u: one(events_of(key, steps), u))(users)))
+    (out / "parts").mkdir(parents=True, exist_ok=True)
+
+    def run_chunk(items):
+        res = go(jax.vmap(jax.random.PRNGKey)(jax.numpy.asarray([it["seed"] for it in items])))
+        sel, gated = np.asarray(res["selective.s"]), np.asarray(res[f"{GATED}.s"])
+        recs = []
+        for i, it in enumerate(items):
+            parts = {"gated": [], "label": [], "step": [], "target": []}
+            for j, t in enumerate(targets):
+                label = home_labels(sel[i, j].reshape(steps, *cfg.input.shape), centres, pm, max_px)
+                keep = np.flatnonzero(label >= 0)
+                parts["gated"].append(np.packbits(gated[i, j].reshape(steps, -1)[keep], axis=-1))
+                parts["label"].append(label[keep])
+                parts["step"].append((keep + 1).astype(np.int32))
+                parts["target"].append(np.full(len(keep), socketboard.SOCKETS.index(t), np.int8))
+            v = {k: np.concatenate(a) for k, a in parts.items()}
+            name = f"parts/trial_{it['trial']:06d}.npz"
+            np.savez_compressed(out / name, seed=it["seed"], peak_min=pm, **v)
+            counts = np.bincount(v["label"].astype(np.int64), minlength=len(socketboard.SOCKETS))
+            recs.append({"part": name, "steps": steps * len(targets), "views": int(len(v["label"])),
+                         **{f"views_{s}": int(c) for s, c in zip(socketboard.SOCKETS, counts)}})
+        return recs
+    return run_chunk
+
+
 def load(folders: Sequence[str | Path], seeds: Sequence[int] | None = None) -> Views:
     """The views of harvest folders (their records.csv and parts), optionally only trials of `seeds`."""
     parts = []
@@ -130,7 +202,7 @@ def load(folders: Sequence[str | Path], seeds: Sequence[int] | None = None) -> V
         step.append(z["step"])
         trial.append(np.full(n, k, np.int32))
         seed.append(np.full(n, int(z["seed"]), np.int64))
-        target.append(np.full(n, int(z["target"]), np.int8))
+        target.append(np.broadcast_to(np.asarray(z["target"], np.int8), (n,)))
     if not parts:
         return Views(np.zeros((0, 40, 40), bool), *(np.zeros(0, d) for d in (np.int8, np.int32, np.int32, np.int64, np.int8)))
     return Views(*(np.concatenate(a) for a in (gated, label, step, trial, seed, target)))
@@ -154,6 +226,19 @@ def windows(v: Views, bins: int, min_spikes: int = 1) -> tuple[np.ndarray, np.nd
     if not xs:
         return np.zeros((0, bins, 40, 40), bool), np.zeros(0, np.int32), np.zeros(0, np.int64)
     return np.stack(xs), np.asarray(ys, np.int32), np.asarray(ss, np.int64)
+
+
+def folder_windows(folders: Sequence[str | Path], bins: int, fraction: float):
+    """`windows` of each harvest folder, with each folder's own `split_by_seed` (so a validation split
+    holds out the last trials of every harvest, closed-loop and home-pose alike).
+
+    Returns x, y, seeds as `windows` and the validation mask bool[n].
+    """
+    xs, ys, ss, vs = [], [], [], []
+    for folder in folders:
+        x, y, s = windows(load([folder]), bins)
+        xs.append(x), ys.append(y), ss.append(s), vs.append(split_by_seed(s, fraction))
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(ss), np.concatenate(vs)
 
 
 def split_by_seed(seeds: np.ndarray, fraction: float) -> np.ndarray:

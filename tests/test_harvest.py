@@ -92,3 +92,17 @@ def test_eval_classifier_scores_harvested_windows(folder, tmp_path):
     pred, _ = deploy.classify_batch(x)
     assert s["n_test"] == len(x) and s["held_out"] == {"harvest": [str(folder)]}
     assert s["accuracy_fixed"] == pytest.approx(float(np.mean(pred == y)))
+
+
+def test_home_harvest_parts_load_and_each_folder_keeps_its_own_validation_split(folder, tmp_path):
+    from neurojax import cli
+    home = tmp_path / "home"
+    assert cli.main(["harvest", "--home", "--n", "2", "--seed", "600000", "--steps", "60", "--target", "usb",
+                     "--chunk", "2", "--out", str(home)]) == 0
+    v = harvest.load([home])
+    assert len(v.label) > 40 and set(np.unique(v.seed)) == {600000, 600001}
+    assert (v.target == 0).all() and (v.label >= 0).all() and (np.diff(v.step)[np.diff(v.trial) == 0] > 0).all()
+    x, y, s, val = harvest.folder_windows([folder, home], 8, 0.5)
+    assert {10, 11} & set(s[val]) and {600000, 600001} & set(s[val]), "the split holds out trials of both folders"
+    assert set(s[val]).isdisjoint(s[~val])
+    assert cli.main(["harvest", "--home", "--n", "1", "--seed", "1000000", "--out", str(tmp_path / "x")]) == 2

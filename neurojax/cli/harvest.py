@@ -11,7 +11,8 @@ def add_arguments(p) -> None:
     add_trial_arguments(p, Path("runs/harvest"))
     p.add_argument("--max-px", type=float, default=8.0,
                    help="a step's label is the socket whose projected centre lies within this many field pixels "
-                        "of the selective peak's centroid")
+                        "of the selective peak's centroid (closed-loop trials; home-pose runs label by the socket "
+                        "region holding most selective spikes, as their timeline does)")
     p.add_argument("--home", action="store_true",
                    help="home-pose runs instead of closed-loop trials: --n seeds, each run once per target "
                         "(--target random: all four), the full rig of the pipeline config's run.scene")
@@ -77,6 +78,6 @@ def _home(args):
     targets = list(CLASSES) if args.target == "random" else [args.target]
     items = [{"trial": k, "seed": args.seed + k} for k in range(args.n)]
     meta = {"config": str(args.config), "home": True, "steps": args.steps, "targets": targets,
-            "max_px": args.max_px, "numerics": args.numerics or cfg.run.numerics, "scene": cfg.run.scene}
+            "numerics": args.numerics or cfg.run.numerics, "scene": cfg.run.scene}
     rig = load_rig(cfg.run.scene, list(sets.rig))
-    return harvest.home_chunk_runner(cfg, rig, args.out, args.steps, targets, args.max_px, args.numerics), items, meta, prov
+    return harvest.home_chunk_runner(cfg, rig, args.out, args.steps, targets, args.numerics), items, meta, prov

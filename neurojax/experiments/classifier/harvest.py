@@ -9,7 +9,8 @@ the nearest socket within `max_px` field pixels is the label (else -1). A harves
 compressed part per trial (`parts/trial_NNNNNN.npz`, the steps with a label) and
 the records of the sweep store (`records.csv`, `meta.json`), so a harvest resumes like `trials`.
 Home-pose harvests (`home_chunk_runner`) hold the same views of the arm at rest: one part per seed
-with the runs of each target asked for, the label from the peak and the sockets' home-pose boxes.
+with the runs of each target asked for, labelled by the home-pose runs' own rule (the socket region
+holding most selective spikes).
 
 Part arrays (docs/classifier.md, "In-loop data"): gated uint8[n, 200] (np.packbits of the 40x40
 field), label int8[n] (index into SOCKETS), step int32[n] (1-based control step), tip float32[n, 3]
@@ -111,40 +112,22 @@ def chunk_runner(env, out: Path, peak_min: int | None = None, max_px: float = 8.
     return run_chunk
 
 
-def home_labels(selective: np.ndarray, centres: np.ndarray, peak_min: int, max_px: float = 8.0) -> np.ndarray:
-    """int8[T]: the socket under the selective peak at each step of a home-pose run (-1: none).
-
-    selective bool[T, H, W]; centres f[4, 2] the sockets' (x, y) centres in field pixels at the home
-    pose. The rule of `peak_labels` with the camera at rest.
-    """
-    T, H, W = selective.shape
-    sel = selective.reshape(T, -1).astype(np.float64)
-    n = sel.sum(1)
-    r, c = (np.mgrid[0:H, 0:W] + 0.5).reshape(2, -1)
-    out = np.full(T, -1, np.int8)
-    idx = np.flatnonzero(n >= peak_min)
-    if not len(idx):
-        return out
-    cy, cx = (sel[idx] @ r) / n[idx], (sel[idx] @ c) / n[idx]
-    d = np.hypot(centres[:, 0] - cx[:, None], centres[:, 1] - cy[:, None])
-    k = np.argmin(d, axis=1)
-    near = d[np.arange(len(idx)), k] <= max_px
-    out[idx[near]] = k[near]
-    return out
-
-
-def home_chunk_runner(cfg, rig: camera.RigConfig, out: Path, steps: int, targets: Sequence[str], max_px: float = 8.0,
+def home_chunk_runner(cfg, rig: camera.RigConfig, out: Path, steps: int, targets: Sequence[str],
                       numerics: str | None = None):
     """run_chunk for `sweeps.store.run_sweep` over home-pose seeds: each item's events (seed `item["seed"]`)
-    run the pipeline of config `cfg` once per target; one part per item holds the labelled views of all."""
-    from neurojax.experiments.home_pose import make_home_events, socket_boxes
+    run the pipeline of config `cfg` once per target; one part per item holds the labelled views of all.
+
+    The label is the home-pose runs' own rule (`timeline.peak_sockets`): the socket region holding most
+    selective spikes, at steps with at least `run.peak_min` of them.
+    """
+    from neurojax.experiments.home_pose import make_home_events, socket_labels
+    from neurojax.paper.timeline import peak_sockets, socket_counts
     from neurojax.paper.wiring import build_pipeline
     pipe = build_pipeline(cfg, numerics, probes=("selective.s", f"{GATED}.s"))
     if GATED not in pipe.net.spec.populations:
         raise ValueError(f"the pipeline has no population {GATED!r} to harvest")
     net, pm = pipe.net, cfg.run.peak_min
-    boxes = socket_boxes(rig, cfg.input.shape)
-    centres = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2], axis=1)
+    regions = socket_labels(rig, cfg.input.shape)
     events_of = make_home_events(rig)
     users = jax.numpy.asarray(np.stack([pipe.user_input(t) for t in targets]))
     no_contact = jax.numpy.zeros((1,), bool)
@@ -164,7 +147,7 @@ def home_chunk_runner(cfg, rig: camera.RigConfig, out: Path, steps: int, targets
         for i, it in enumerate(items):
             parts = {"gated": [], "label": [], "step": [], "target": []}
             for j, t in enumerate(targets):
-                label = home_labels(sel[i, j].reshape(steps, *cfg.input.shape), centres, pm, max_px)
+                label = peak_sockets(socket_counts(sel[i, j], regions, len(socketboard.SOCKETS)), pm).astype(np.int8)
                 keep = np.flatnonzero(label >= 0)
                 parts["gated"].append(np.packbits(gated[i, j].reshape(steps, -1)[keep], axis=-1))
                 parts["label"].append(label[keep])

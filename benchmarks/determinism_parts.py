@@ -8,6 +8,9 @@ largest difference. Run it again under XLA_FLAGS=--xla_gpu_deterministic_ops=tru
 flag fixes.
 
     python benchmarks/determinism_parts.py --n 64 --steps 150
+
+Differences are reduced on the device (a scalar per comparison comes back). Each mode compiles the
+four programs anew (the flag changes the cache key): minutes of compile per mode on a GPU.
 """
 from __future__ import annotations
 
@@ -27,19 +30,17 @@ from robot import arm as rarm
 from robot import event_camera
 
 
-def _diff(a, b) -> float:
-    """Largest absolute difference between two pytrees (0.0 when equal; inf on a NaN mismatch)."""
-    worst = 0.0
-    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
-        x, y = np.asarray(x), np.asarray(y)
-        if x.dtype.kind in "fc":
-            if not np.array_equal(np.isnan(x), np.isnan(y)):
-                return float("inf")
-            d = np.nan_to_num(np.abs(x.astype(np.float64) - y.astype(np.float64)))
-        else:
-            d = (x != y).astype(np.float64)
-        worst = max(worst, float(d.max(initial=0.0)))
-    return worst
+@jax.jit
+def _diff(a, b) -> jax.Array:
+    """Largest absolute difference between two pytrees, on the device (0 when equal; inf on a NaN
+    mismatch): only a scalar comes back to the host, not the states."""
+    def leaf(x, y):
+        if jnp.issubdtype(x.dtype, jnp.inexact):
+            nan = jnp.any(jnp.isnan(x) != jnp.isnan(y))
+            d = jnp.max(jnp.nan_to_num(jnp.abs(x.astype(jnp.float32) - y.astype(jnp.float32))), initial=0.0)
+            return jnp.where(nan, jnp.inf, d)
+        return jnp.any(x != y).astype(jnp.float32)
+    return jnp.max(jnp.stack([leaf(x, y) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b))] + [jnp.float32(0)]))
 
 
 def main(argv=None):
@@ -90,7 +91,7 @@ def main(argv=None):
         actor = net[0].spikes["actor"].reshape(-1, 5).astype(jnp.int32)
         arm = [body(env, state, actor) for _ in range(2)]
         for name, (x, y) in (("camera+dvs", ev), ("pipeline", net), ("physics", arm)):
-            d = _diff(x, y)
+            d = float(_diff(x, y))
             if d:
                 parts[name].append(t)
                 worst[name] = max(worst[name], d)
@@ -98,7 +99,7 @@ def main(argv=None):
     again = start
     for _ in range(a.steps):
         again = step(again)
-    whole = {"state": _diff(state, again), "records_fields": _diff(state.out, again.out)}
+    whole = {"state": float(_diff(state, again)), "records_fields": float(_diff(state.out, again.out))}
     res = {"n": a.n, "steps": a.steps, "device": str(jax.devices()[0].device_kind),
            "xla_deterministic_ops": "--xla_gpu_deterministic_ops=true" in os.environ.get("XLA_FLAGS", ""),
            "parts": {k: {"steps_differing": len(v), "first": v[0] if v else None, "max_abs_diff": worst[k]}

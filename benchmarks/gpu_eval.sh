@@ -7,8 +7,9 @@
 #   chunk125   eval250 at --chunk 125: its records.csv must equal the first run's
 #   determinism  eval250 twice with XLA_FLAGS=--xla_gpu_deterministic_ops=true: the two records.csv must
 #              be equal; their wall times beside eval250's (same call) give the flag's cost
-#   parts      benchmarks/determinism_parts.py (64 trials, 150 steps) without and with the flag: which
-#              part of the step (camera + DVS, pipeline, physics) differs from the same inputs
+#   parts      benchmarks/determinism_parts.py (64 trials, 150 steps) with and without the flag: which
+#              part of the step (camera + DVS, pipeline, physics) differs from the same inputs (alone in
+#              a call: each mode compiles its four programs, minutes on the GPU)
 #   harvest    in-loop classifier data on development seeds: neurojax harvest --n 512 --seed 0 (training)
 #              and --n 128 --seed 200000 (test), full rig, 30 s; packed apart in harvest.tgz
 #   inloop     after harvest: fine-tune the shipped classifier on the harvested training views (the
@@ -64,9 +65,10 @@ for stage in $STAGES; do
       XLA_FLAGS="${XLA_FLAGS:-} --xla_gpu_deterministic_ops=true" trials det2
       same det2 det1 ;;
     parts)
-      for f in default deterministic; do
+      for f in deterministic default; do   # the flag's run first, each given at most half of what is left
         [ $f = deterministic ] && x="${XLA_FLAGS:-} --xla_gpu_deterministic_ops=true" || x="${XLA_FLAGS:-}"
-        XLA_FLAGS="$x" /usr/bin/time -f "parts_$f wall %e s" timeout $(left 5) python3 benchmarks/determinism_parts.py \
+        [ $f = deterministic ] && t=$(( $(left 5) / 2 )) || t=$(left 5)
+        XLA_FLAGS="$x" /usr/bin/time -f "parts_$f wall %e s" timeout $t python3 benchmarks/determinism_parts.py \
           --n 64 --steps 150 --out "$W/parts_$f.json" > "$W/parts_$f.log" 2>&1
         tail -3 "$W/parts_$f.log"; cat "$W/parts_$f.json" 2>/dev/null | tr -d ' \n'; echo
       done ;;

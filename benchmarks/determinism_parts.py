@@ -10,7 +10,7 @@ flag fixes.
     python benchmarks/determinism_parts.py --n 64 --steps 150
 
 Differences are reduced on the device (a scalar per comparison comes back). Each mode compiles the
-four programs anew (the flag changes the cache key): minutes of compile per mode on a GPU.
+four programs anew (the flag changes the persistent cache's key).
 """
 from __future__ import annotations
 

@@ -8,8 +8,8 @@
 #   determinism  eval250 twice with XLA_FLAGS=--xla_gpu_deterministic_ops=true: the two records.csv must
 #              be equal; their wall times beside eval250's (same call) give the flag's cost
 #   parts      benchmarks/determinism_parts.py (64 trials, 150 steps) with and without the flag: which
-#              part of the step (camera + DVS, pipeline, physics) differs from the same inputs (alone in
-#              a call: each mode compiles its four programs, minutes on the GPU)
+#              part of the step (camera + DVS, pipeline, physics) differs from the same inputs (give it a
+#              call of its own: each mode compiles its four programs anew)
 #   harvest    in-loop classifier data on development seeds: neurojax harvest --n 512 --seed 0 (training)
 #              and --n 128 --seed 200000 (test), full rig, 30 s; packed apart in harvest.tgz
 #   inloop     after harvest: fine-tune the shipped classifier on the harvested training views (the

@@ -218,8 +218,9 @@ def test_train_init_weights(tiny):
     cfg = cconfig.load_config(None, ["train.epochs=1", "train.lr=0.0", f'train.init_weights="{deploy.DEFAULT_PATH}"',
                                      "data.bins=3"])
     params, _ = train.train(cfg, x[:4], y[:4], log=lambda s: None)
-    for a, b in zip(deploy.export(params, cfg.model).w, w.w):
-        np.testing.assert_array_equal(a, b)
+    start = deploy.float_params(w)["params"]
+    for name in deploy.LAYERS:   # lr 0: training ends where the weights file started it
+        np.testing.assert_array_equal(np.asarray(params["params"][name]), np.asarray(start[name]))
 
 
 def test_artefacts_drive_augment():
@@ -279,8 +280,8 @@ def test_train_init_weights_of_another_decay_are_retimed(tiny):
     cfg = cconfig.load_config(None, ["train.epochs=1", "train.lr=0.0", f'train.init_weights="{deploy.DEFAULT_PATH}"',
                                      "data.bins=3", f"model.du={du}"])
     params, _ = train.train(cfg, x[:4], y[:4], log=lambda s: None)
-    got = deploy.export(params, cfg.model)
     want = deploy.retime(w, du)
-    for a, b in zip(got.w, want.w):
-        np.testing.assert_array_equal(a, b)
-    assert got.vth == want.vth
+    assert want.vth != w.vth
+    start = deploy.float_params(want)["params"]
+    for name in deploy.LAYERS:   # lr 0: training ends at the retimed weights (w / retimed vth)
+        np.testing.assert_array_equal(np.asarray(params["params"][name]), np.asarray(start[name]))

@@ -43,6 +43,10 @@ class InsertionConfig:
     force_gain: float = dataclasses.field(default=0.001, metadata=rng(0.0, 1.0))  # m/s per N of force error
     engage_depth: float = dataclasses.field(default=0.001, metadata=rng(0.0, 0.05))  # m: below, xy is held
     insert_depth: float = dataclasses.field(default=0.005, metadata=rng(0.0, 0.1))   # m below z = 0: inserted
+    # the policy after contact: "classical" (search_action) or "spiking" (the trained population actor,
+    # neurojax.paper.insertion_actor, weights `actor_weights`; "" = the shipped ones); both under `reflexes`
+    policy: str = dataclasses.field(default="classical", metadata=choices("classical", "spiking"))
+    actor_weights: str = ""
     # keep the trial's camera vibration forces during the search; off by default: the search uses only
     # the FT sensor, and the white forces (redrawn every 2 ms) make the plug chatter, with ~10 N spikes
     vibrate: bool = False
@@ -130,22 +134,32 @@ def search_action(cfg: InsertionConfig, s: SearchState, tip, push: float, x_des,
     push: the step's largest downward FT force (N, `ArmObs.push_max`: the peak, not the last reading,
     since sliding contact makes the force jump within a step).
     z: admittance on the push, v_z = force_gain (target_force - push) downward, limited to
-    `speed_z`; once the push exceeds `max_force` the target rises at least to the tip's height. xy: the target moves toward the
-    current search point at up to `speed_xy` (never past it in one step); once the tip is `engage_depth` below the surface
-    (entering a hole) xy holds and only z acts.
+    `speed_z`. xy: the target moves toward the current search point at up to `speed_xy` (never past
+    it in one step). Then the `reflexes`.
     """
     push = float(push)
     vz = -np.clip(cfg.force_gain * (cfg.target_force - push), -cfg.speed_z, cfg.speed_z)
-    if push > cfg.max_force:
-        vz = max(cfg.speed_z, (float(np.asarray(tip)[2]) - float(np.asarray(x_des)[2])) / dt)
     k = min(int(t / s.period), len(s.points) - 1)
     d = s.points[k] - np.asarray(x_des, float)[:2]
     dist = float(np.hypot(*d))
     step = min(cfg.speed_xy, dist / dt) if dist > 0 else 0.0
     vxy = d / dist * step if dist > 0 else np.zeros(2)
-    if float(np.asarray(tip)[2]) < -cfg.engage_depth:
-        vxy = np.zeros(2)
-    return np.array([vxy[0], vxy[1], vz])
+    return reflexes(cfg, np.array([vxy[0], vxy[1], vz]), tip, push, x_des, dt)
+
+
+def reflexes(cfg: InsertionConfig, v, tip, push: float, x_des, dt: float) -> np.ndarray:
+    """The reflexes every insertion policy runs under, on its tip velocity v (m/s, f64[3]).
+
+    Once the push exceeds `max_force` the target rises at least to the tip's height; once the tip is
+    `engage_depth` below the surface (entering a hole) xy holds and only z acts.
+    """
+    v = np.array(v, float)
+    tip_z = float(np.asarray(tip)[2])
+    if float(push) > cfg.max_force:
+        v[2] = max(cfg.speed_z, (tip_z - float(np.asarray(x_des)[2])) / dt)
+    if tip_z < -cfg.engage_depth:
+        v[:2] = 0.0
+    return v
 
 
 def inserted(cfg: InsertionConfig, hole, tip) -> bool:

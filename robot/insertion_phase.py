@@ -20,12 +20,18 @@ class InsertionResult(NamedTuple):
     tip: np.ndarray        # f64[T, 3] tip after each control step (m, world)
 
 
+Actor = Callable[[np.ndarray, float, int], np.ndarray]  # (target xy offset from impact mm, push N, target) -> v m/s
+
+
 def run_insertion(arm: rarm.Arm, state: rarm.ArmState, obs: rarm.ArmObs, target: int, seconds: float,
-                  rng: np.random.Generator, forces: Callable[[int], np.ndarray]) -> InsertionResult:
+                  rng: np.random.Generator, forces: Callable[[int], np.ndarray],
+                  actor: Actor | None = None) -> InsertionResult:
     """Search from the contact step's `state` and `obs` for at most `seconds`; stops once inserted.
 
     Args: target: socket index (SOCKETS order) whose hole counts; rng: the gaussian search points'
-    generator; forces(k): vibration forces f[n_sub, 3] of the k-th search step. The force limit is
+    generator; forces(k): vibration forces f[n_sub, 3] of the k-th search step; actor: a policy in
+    place of the classical search (e.g. the spiking actor), given the tip target's xy offset from the
+    impact point (mm), the push (N) and the target, run under `insertion.reflexes`. The force limit is
     the search's: the approach's impact (contact step and the first search step, while the servo's
     momentum decays) is reported apart, as `impact_force_n`.
     """
@@ -39,7 +45,11 @@ def run_insertion(arm: rarm.Arm, state: rarm.ArmState, obs: rarm.ArmObs, target:
     for k in range(int(round(seconds / dt))):
         if ins.inserted(cfg, hole, obs.tip_pos):
             return InsertionResult(True, k * dt, peak, impact, False, np.array(tips).reshape(-1, 3))
-        v = ins.search_action(cfg, search, obs.tip_pos, obs.push_max, state.x_des, k * dt, dt)
+        if actor is None:
+            v = ins.search_action(cfg, search, obs.tip_pos, obs.push_max, state.x_des, k * dt, dt)
+        else:
+            dxy = (np.asarray(state.x_des, float)[:2] - search.centre) * 1e3
+            v = ins.reflexes(cfg, actor(dxy, float(obs.push_max), target), obs.tip_pos, obs.push_max, state.x_des, dt)
         state, obs = rarm.step_native_velocity(arm, state, v, forces(k))
         if bool(obs.bad):
             return InsertionResult(False, float("nan"), peak, impact, True, np.array(tips).reshape(-1, 3))

@@ -18,6 +18,7 @@ import sys
 # imports its heavy dependencies inside `main`, so `neurojax --help` stays fast.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "train-classifier": ("neurojax.cli.train_classifier", "train the spiking socket classifier and save its fixed-point weights"),
+    "train-insertion-actor": ("neurojax.cli.train_insertion_actor", "train the spiking insertion actor on recorded landing points and save its fixed-point weights"),
     "eval-classifier": ("neurojax.cli.eval_classifier", "held-out accuracy of the deployed fixed-point socket classifier"),
     "reproduce": ("neurojax.cli.reproduce", "many home-pose runs per target: the reproduction table"),
     "run": ("neurojax.cli.run", "run the paper's pipeline at the home pose on the simulated DVS"),

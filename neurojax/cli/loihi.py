@@ -16,6 +16,9 @@ def add_arguments(p) -> None:
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
                    help="override pipeline config values, e.g. --set relational.gate_radius=7")
     p.add_argument("--demo", action="store_true", help="report the built-in paper-like demo network instead")
+    p.add_argument("--insertion-actor", nargs="?", const="", default=None, metavar="WEIGHTS",
+                   help="report the spiking insertion actor instead (the shipped weights, or WEIGHTS .npz); it runs "
+                        "model.steps + 3 network steps per 20 ms control step")
     p.add_argument("--hardware", default="loihi2", help="preset name (loihi2, loihi1) or TOML path")
     p.add_argument("--hw-set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
                    help='override hardware values, e.g. --hw-set mapping.blocksum="dense"')
@@ -39,6 +42,11 @@ def load_spikes(run_dir: str | Path) -> dict[str, np.ndarray]:
 
 def _network(args):
     """The paper's pipeline (configs/paper.toml or --config), or the built-in demo with --demo."""
+    if args.insertion_actor is not None:
+        from neurojax.engine.network import build
+        from neurojax.paper import insertion_actor
+        w = insertion_actor.load_weights(args.insertion_actor or None)
+        return build(insertion_actor.network_spec(w)), f"the spiking insertion actor ({args.insertion_actor or 'shipped'})"
     if args.demo:
         from neurojax.loihi.demo import demo_network
         return demo_network(kernel=args.kernel), f"built-in demo network (kernel {args.kernel})"
@@ -51,8 +59,9 @@ def main(args) -> int:
     from neurojax.cli.paths import check_dir
     from neurojax.loihi import format_report, load_hardware, report, sources
 
-    if args.demo and args.set:
-        raise ValueError("--set changes the pipeline config; the --demo network has none (use --hw-set for hardware)")
+    if (args.demo or args.insertion_actor is not None) and args.set:
+        raise ValueError("--set changes the pipeline config; --demo and --insertion-actor have none "
+                         "(use --hw-set for hardware)")
     if args.out:
         check_dir(args.out, OUTPUTS, args.overwrite)
     hw = load_hardware(args.hardware, tuple(args.hw_set))

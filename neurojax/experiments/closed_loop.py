@@ -147,6 +147,7 @@ def run_native_insertion(env: Env, seeds, targets, seconds: float,
     out = InsertionLog(np.zeros(B, bool), np.full(B, np.nan), np.full(B, np.nan), np.full(B, np.nan))
     vib_keys = jnp.stack([trial_keys(int(s))[3] for s in seeds])
     index = {name: socketboard.SOCKETS.index(name) for name in set(targets)}
+    actor = spiking_actor(env.arm.spec.insertion)
 
     def search(i, t, state, obs):
         if bool(obs.bad):
@@ -155,11 +156,21 @@ def run_native_insertion(env: Env, seeds, targets, seconds: float,
         forces = ((lambda k: np.asarray(vibrations(env, vib_keys[i:i + 1], jnp.int32(t + 2 + k))[0], float))
                   if env.arm.spec.insertion.vibrate else (lambda k: np.zeros((n_sub, 3))))
         r = insertion_phase.run_insertion(env.arm, state, obs, index[targets[i]], seconds,
-                                 np.random.default_rng([int(seeds[i]), 1]), forces)
+                                          np.random.default_rng([int(seeds[i]), 1]), forces, actor)
         out.inserted[i], out.time_s[i], out.peak_force_n[i] = r.inserted, r.time_s, r.peak_force_n
         out.impact_force_n[i] = r.impact_force_n
 
     return run_native(env, seeds, targets, perturb, on_end=search), out
+
+
+def spiking_actor(cfg) -> Callable | None:
+    """The fixed-point spiking insertion actor of `insertion.actor_weights` as an `insertion_phase.Actor`,
+    or None for `insertion.policy = "classical"`."""
+    if cfg.policy != "spiking":
+        return None
+    from neurojax.paper import insertion_actor
+    a = insertion_actor.load_actor(cfg.actor_weights or None)
+    return lambda dxy_mm, push, target: insertion_actor.policy(a, dxy_mm, push, target)
 
 
 def insertion_record(log: InsertionLog, i: int) -> dict:

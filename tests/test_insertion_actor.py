@@ -1,0 +1,125 @@
+"""The spiking insertion actor: encoding, float == Loihi fixed point, weights file, training, and insertion in the physics."""
+from __future__ import annotations
+
+import csv
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from neurojax.engine.config import ConfigError
+from neurojax.engine.network import build
+from neurojax.experiments import insertion_training as T
+from neurojax.experiments.closed_loop import spiking_actor
+from neurojax.paper import insertion_actor as ia
+from robot import arm as A
+from robot import insertion_phase as I
+from robot.socketboard import SOCKETS
+
+ETH = SOCKETS.index("ethernet")
+SEED = 424242  # development seed of the reset noise
+
+
+def test_encoder_spikes_floor_of_steps_times_activation_and_the_target_every_step():
+    cfg = ia.ActorConfig()
+    a = ia.stimulus(cfg, np.array([3.0, -7.0]), 4.0, 2)
+    assert a.shape == (cfg.n_in,) and a.max() <= 1.0 and a[-4:].tolist() == [0, 0, 1, 0]
+    s = ia.encode(cfg, a)
+    assert s.shape == (cfg.steps, cfg.n_in) and set(np.unique(s)) <= {0.0, 1.0}
+    np.testing.assert_array_equal(s.sum(0), np.floor(cfg.steps * a + 1e-6))
+    assert s[:, -2].all() and not s[:, -1].any()
+
+
+def test_float_actor_is_the_fixed_point_network(tmp_path):
+    """Trained float model and deployed Loihi network spike the same (not only close), so they move alike."""
+    cfg = ia.ActorConfig()
+    p = ia.init_params(cfg, jax.random.PRNGKey(3))
+    p["dec_w"] = jax.random.normal(jax.random.PRNGKey(4), (3, cfg.n_decode))
+    ia.save(ia.export(p, cfg, {"note": "test"}), tmp_path / "a.npz")
+    w = ia.load_weights(tmp_path / "a.npz")
+    assert w.meta == {"note": "test"} and all(x.dtype == np.int32 and (x % 2 == 0).all() for x in w.w)
+    fp, actor = ia.float_params(w), ia.Actor(w, build(ia.network_spec(w)))
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        d, f, t = rng.uniform(-25, 25, 2), rng.uniform(0, 14), int(rng.integers(4))
+        spikes = jnp.asarray(ia.encode(cfg, ia.stimulus(cfg, d, f, t)))
+        np.testing.assert_array_equal(np.asarray(ia.rates(cfg, fp, spikes)),
+                                      np.asarray(ia.fixed_rates(actor.net, spikes, cfg.steps)))
+        vf = np.asarray(ia.act(cfg, fp, jnp.asarray(d, jnp.float32), jnp.float32(f), jnp.int32(t)))
+        np.testing.assert_allclose(ia.policy(actor, d, f, t) * 1e3, vf, rtol=1e-5, atol=1e-5)
+        assert np.hypot(*vf[:2]) <= np.sqrt(2) * cfg.speed_xy and abs(vf[2]) <= cfg.speed_z
+
+
+def test_missing_weights_and_bad_config_fail_with_the_file_and_field(tmp_path):
+    with pytest.raises(FileNotFoundError, match="train-insertion-actor"):
+        ia.load_weights(tmp_path / "none.npz")
+    with pytest.raises(ConfigError, match="push_high_n"):
+        T.load_config(overrides=["train.push_low_n=5", "train.push_high_n=1"])
+    with pytest.raises(ConfigError, match="steps"):
+        T.load_config(overrides=["model.steps=0"])
+
+
+def _records(path, rows):
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, ["seed", "target", "success", "contact_x_mm", "contact_y_mm"])
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def test_landing_offsets_are_hole_minus_contact_and_refuse_evaluation_seeds(tmp_path):
+    centres = np.array([[25.0, -18.75], [-25.0, -18.75], [-25.0, 18.75], [25.0, 18.75]])
+    rows = [dict(seed=5, target="hdmi", success="true", contact_x_mm=-23.0, contact_y_mm=20.0),
+            dict(seed=6, target="usb", success="false", contact_x_mm=0.0, contact_y_mm=0.0)]
+    tg, off = T.landing_offsets([_records(tmp_path / "r.csv", rows)], centres)
+    assert tg.tolist() == [SOCKETS.index("hdmi")] and off.tolist() == [[-2.0, -1.25]]
+    rows[1]["seed"] = 1_000_000
+    with pytest.raises(ValueError, match="evaluation seed"):
+        T.landing_offsets([_records(tmp_path / "e.csv", rows)], centres)
+
+
+def test_policy_search_lowers_the_miss_rate_on_the_model():
+    """A few dozen updates on a short horizon make more of the model's searches insert."""
+    cfg = T.load_config(overrides=["train.iterations=40", "train.warm_iterations=0", "train.batch=64",
+                                   "train.horizon_s=6.0", "train.dt_s=0.2", "model.hidden=[16,16]",
+                                   "train.search_lr=1e-2", "train.search_lr_final=1e-3"])
+    ins = A.load_config(overrides=["insertion.enabled=true"]).insertion
+    rng = np.random.default_rng(0)
+    offsets = (rng.normal(0, 3.0, (64, 2)) + [4.0, 0.0]).astype(np.float32)  # holes mostly 4 mm in +x
+    targets = rng.integers(0, 4, 64).astype(np.int32)
+    _, hist = T.train(cfg, ins, targets, offsets, log=lambda s: None)
+    assert {h["phase"] for h in hist} == {"policy search"} and len(hist) == 40
+    first = np.mean([h["miss"] for h in hist[:5]])
+    last = np.mean([h["miss"] for h in hist[-5:]])
+    assert last < first - 0.1, (first, last)
+
+
+@pytest.fixture(scope="module")
+def plug_arm():
+    return A.make_arm(A.load_config(overrides=["insertion.enabled=true", 'insertion.opening="plug"',
+                                               'insertion.policy="spiking"']))
+
+
+def _still(k):
+    return np.zeros((10, 3))
+
+
+@pytest.mark.parametrize("off", [[0.003, 0.0], [-0.002, 0.003], [0.0, -0.006]])
+def test_shipped_actor_inserts_from_where_the_servo_lands(plug_arm, off):
+    hole = np.array(plug_arm.spec.holes[ETH])
+    c = plug_arm.spec.insertion
+    rng = np.random.default_rng(SEED)
+    s, o = I.descend_to_contact(plug_arm, A.reset(plug_arm, rng), hole[:2] + off, 0.005, 3000, _still)
+    assert bool(o.contact) and o.tip_pos[2] > 0.0
+    r = I.run_insertion(plug_arm, s, o, ETH, 30.0, rng, _still, spiking_actor(c))
+    assert r.inserted and not r.bad and r.tip[-1, 2] < -c.insert_depth, (off, r.time_s)
+
+
+def test_shipped_actor_does_not_insert_a_misplaced_plug(plug_arm):
+    """Landed between the sockets, 30 mm from every hole centre: the search stays on the flat top."""
+    rng = np.random.default_rng(SEED)
+    s, o = I.descend_to_contact(plug_arm, A.reset(plug_arm, rng), np.array([0.0, 0.0]), 0.005, 3000, _still)
+    r = I.run_insertion(plug_arm, s, o, ETH, 30.0, rng, _still, spiking_actor(plug_arm.spec.insertion))
+    assert not r.inserted and not r.bad and r.tip[:, 2].min() > -5e-4
+    assert r.peak_force_n < 2 * plug_arm.spec.insertion.max_force  # pressed, never crashed (a hard limit is open)

@@ -123,3 +123,22 @@ def test_shipped_actor_does_not_insert_a_misplaced_plug(plug_arm):
     r = I.run_insertion(plug_arm, s, o, ETH, 30.0, rng, _still, spiking_actor(plug_arm.spec.insertion))
     assert not r.inserted and not r.bad and r.tip[:, 2].min() > -5e-4
     assert r.peak_force_n < 2 * plug_arm.spec.insertion.max_force  # pressed, never crashed (a hard limit is open)
+
+
+def test_cli_trains_an_actor_and_costs_it_on_loihi(tmp_path):
+    """`train-insertion-actor` writes weights the actor loads; `loihi --insertion-actor` costs that network."""
+    import json
+
+    from neurojax import cli
+    rec = _records(tmp_path / "r.csv", [dict(seed=7, target="usb", success="true", contact_x_mm=27.0,
+                                             contact_y_mm=-18.0)])
+    out = tmp_path / "a.npz"
+    assert cli.main(["train-insertion-actor", str(rec), "--out", str(out), "--set", "train.warm_iterations=5",
+                     "model.hidden=[8,8]"]) == 0
+    w = ia.load_weights(out)
+    assert w.model.hidden == (8, 8) and w.meta["landings"] == 1 and "train-insertion-actor" in w.meta["command"]
+    assert cli.main(["train-insertion-actor", str(rec), "--out", str(out)]) == 2   # exists: --overwrite needed
+    assert cli.main(["loihi", "--insertion-actor", str(out), "--out", str(tmp_path / "loihi")]) == 0
+    s = json.loads((tmp_path / "loihi" / "summary.json").read_text())
+    assert s["neurons"] == 8 + 8 + w.model.n_out and s["cores"] == 3
+    assert s["synapses"] == 8 * w.model.n_in + 8 * 8 + w.model.n_out * 8

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from neurojax.experiments.closed_loop import spiking_actor
+from neurojax.experiments.seeds import is_evaluation
 from robot import arm as rarm
 from robot import insertion_phase
 from robot.socketboard import SOCKETS
@@ -33,7 +34,7 @@ def impact_offsets(paths: list[Path]) -> list[tuple[str, np.ndarray, int]]:
             if r["success"].lower() != "true":
                 continue
             seed = int(r["seed"])
-            if seed >= 1_000_000:
+            if is_evaluation(seed):
                 raise SystemExit(f"{p}: seed {seed} is an evaluation seed; choose settings on development seeds only")
             out.append((r["target"], np.array([float(r["contact_x_mm"]), float(r["contact_y_mm"])]) * 1e-3, seed))
     return out

@@ -6,10 +6,13 @@ Each panel: the holes' offsets from the first contact of the servo successes of 
 takes from the impact point over 30 s at a steady 3 N push (its kinematic model: the target integrates
 the decoded velocity; the float model, which spikes as the fixed-point network does).
 
-    python docs/insertion_actor_figure.py
+    python docs/insertion_actor_figure.py [--weights NPZ --out PNG]
+
+Prints each target's mean speed along its path and its distance from the impact point at 30 s.
 """
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import matplotlib
@@ -43,10 +46,13 @@ def paths(w: ia.Weights, seconds: float = 30.0, dt: float = 0.02) -> np.ndarray:
     return np.stack([np.asarray(one(jnp.int32(t))) for t in range(len(SOCKETS))])
 
 
-def main(out: Path = ROOT / "img" / "insertion_actor_paths.png") -> None:
+def main(out: Path = ROOT / "img" / "insertion_actor_paths.png", weights: Path | None = None) -> None:
     centres = socketboard.socket_centres(camera.load_rig().scene) * 1e3
     tg, off = landing_offsets(RECORDS, centres)
-    xy = paths(ia.load_weights())
+    xy = paths(ia.load_weights(weights))
+    for name, p in zip(SOCKETS, xy):
+        speed = np.linalg.norm(np.diff(p, axis=0), axis=1).mean() / 0.02
+        print(f"{name}: mean speed {speed:.1f} mm/s, {np.hypot(*p[-1]):.1f} mm from the impact point at 30 s")
     fig, axes = plt.subplots(1, 4, figsize=(14, 4.3), dpi=120, sharex=True, sharey=True)
     for k, (ax, name) in enumerate(zip(axes, SOCKETS)):
         ax.plot(xy[k, :, 0], xy[k, :, 1], "-", color="tab:blue", lw=0.7, label="actor's path, 30 s")
@@ -61,7 +67,7 @@ def main(out: Path = ROOT / "img" / "insertion_actor_paths.png") -> None:
     lim = 1.1 * max(np.abs(off).max(), np.abs(xy).max())
     axes[0].set_xlim(-lim, lim)
     axes[0].set_ylim(-lim, lim)
-    fig.suptitle("spiking insertion actor (shipped weights): search paths and where the holes were", fontsize=10)
+    fig.suptitle("spiking insertion actor: search paths and where the holes were", fontsize=10)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
@@ -69,4 +75,8 @@ def main(out: Path = ROOT / "img" / "insertion_actor_paths.png") -> None:
 
 
 if __name__ == "__main__":
-    main()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--weights", type=Path, default=None, help="actor weights (default: the shipped ones)")
+    ap.add_argument("--out", type=Path, default=ROOT / "img" / "insertion_actor_paths.png")
+    a = ap.parse_args()
+    main(a.out, a.weights)

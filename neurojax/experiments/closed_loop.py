@@ -169,8 +169,7 @@ def spiking_actor(cfg) -> Callable | None:
     if cfg.policy != "spiking":
         return None
     from neurojax.paper import insertion_actor
-    a = insertion_actor.load_actor(cfg.actor_weights or None)
-    return lambda dxy_mm, push, target: insertion_actor.policy(a, dxy_mm, push, target)
+    return partial(insertion_actor.policy, insertion_actor.load_actor(cfg.actor_weights or None))
 
 
 def insertion_record(log: InsertionLog, i: int) -> dict:

@@ -27,7 +27,7 @@ import optax
 
 from neurojax.engine import config as nconfig
 from neurojax.engine.config import rng
-from neurojax.experiments.seeds import EVALUATION_START
+from neurojax.experiments.seeds import is_evaluation
 from neurojax.paper import insertion_actor as ia
 from robot.insertion import InsertionConfig
 from robot.socketboard import SOCKETS
@@ -84,10 +84,15 @@ def landing_offsets(paths, centres_mm: np.ndarray) -> tuple[np.ndarray, np.ndarr
     ValueError naming the file if a record has an evaluation seed (>= 1,000,000) or no contact point.
     """
     tgt, off = [], []
+    need = {"seed", "target", "success", "contact_x_mm", "contact_y_mm"}
     for p in paths:
         with open(p) as f:
-            for r in csv.DictReader(f):
-                if int(r["seed"]) >= EVALUATION_START:
+            rows = csv.DictReader(f)
+            missing = need - set(rows.fieldnames or ())
+            if missing:
+                raise ValueError(f"{p}: not a records.csv of `neurojax trials`: no column {', '.join(sorted(missing))}")
+            for r in rows:
+                if is_evaluation(int(r["seed"])):
                     raise ValueError(f"{p}: seed {r['seed']} is an evaluation seed; train on development seeds only")
                 if r["success"].lower() != "true":
                     continue

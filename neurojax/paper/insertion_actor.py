@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -36,6 +35,7 @@ from neurojax.engine.config import rng
 from neurojax.engine.connections import Dense
 from neurojax.engine.network import Connect, NetworkSpec, build, run
 from neurojax.engine.neurons.spec import LIF
+from neurojax.paper.classifier import deploy
 from neurojax.paper.classifier.scnn import layer_scale, quantize_int, spike
 
 LATENCY = 3  # connections from the input to the output population: in -> h1 -> h2 -> out
@@ -190,14 +190,9 @@ def act(cfg: ActorConfig, params: dict, dxy_mm, push_n, target):
 # ------------------------------------------------------------------------------ deployment
 def export(params: dict, cfg: ActorConfig, meta: dict | None = None) -> Weights:
     """Quantise trained params into the deployed `Weights` (per-layer scale, even 8-bit weights)."""
-    ws, vths = [], []
-    for k in LAYERS:
-        w = jnp.asarray(params[k])
-        s = layer_scale(w)
-        ws.append(np.asarray(quantize_int(w, s), np.int32))
-        vths.append(int(s))
-    return Weights(tuple(ws), tuple(vths), np.asarray(params["dec_w"], np.float32),
-                   np.asarray(params["dec_b"], np.float32), cfg, dict(meta or {}))
+    ws, vths = deploy.quantize_layers(params, LAYERS)
+    return Weights(ws, vths, np.asarray(params["dec_w"], np.float32), np.asarray(params["dec_b"], np.float32),
+                   cfg, dict(meta or {}))
 
 
 def float_params(weights: Weights) -> dict:
@@ -208,15 +203,8 @@ def float_params(weights: Weights) -> dict:
 
 def save(weights: Weights, path: str | Path) -> None:
     """Write `weights` as a compressed npz (network weights halved into int8: they are all even)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {f"{k}_half": (w // 2).astype(np.int8) for k, w in zip(LAYERS, weights.w)}
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as f:
-        np.savez_compressed(f, vth=np.asarray(weights.vth, np.int32), dec_w=weights.dec_w, dec_b=weights.dec_b,
-                            model=json.dumps(dataclasses.asdict(weights.model)), meta=json.dumps(weights.meta),
-                            **arrays)
-    os.replace(tmp, path)
+    deploy.save_npz(path, dict(zip(LAYERS, weights.w)), weights.vth, dec_w=weights.dec_w, dec_b=weights.dec_b,
+                    model=json.dumps(dataclasses.asdict(weights.model)), meta=json.dumps(weights.meta))
 
 
 def load_weights(path: str | Path | None = None) -> Weights:
@@ -227,9 +215,8 @@ def load_weights(path: str | Path | None = None) -> Weights:
     z = np.load(path)
     m = json.loads(str(z["model"]))
     m["hidden"] = tuple(m["hidden"])
-    ws = tuple(z[f"{k}_half"].astype(np.int32) * 2 for k in LAYERS)
-    return Weights(ws, tuple(int(v) for v in z["vth"]), z["dec_w"], z["dec_b"], ActorConfig(**m),
-                   json.loads(str(z["meta"])))
+    ws, vth = deploy.load_layers(z, LAYERS)
+    return Weights(ws, vth, z["dec_w"], z["dec_b"], ActorConfig(**m), json.loads(str(z["meta"])))
 
 
 def network_spec(weights: Weights) -> NetworkSpec:

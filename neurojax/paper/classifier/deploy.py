@@ -59,29 +59,44 @@ class Deployed(NamedTuple):
     latency: int         # steps from source spikes to output spikes
 
 
-def export(params, model_cfg: ModelConfig, meta: dict | None = None) -> Weights:
-    """Quantise trained flax params into the deployed integer `Weights`."""
-    p = params["params"]
+def quantize_layers(params: dict, names) -> tuple[tuple, tuple]:
+    """Per-layer deployed integers of float weights params[name]: (int32 weights, thresholds = scales s)."""
     ws, vths = [], []
-    for name in LAYERS:
-        w = jnp.asarray(p[name])
+    for name in names:
+        w = jnp.asarray(params[name])
         s = layer_scale(w)
         ws.append(np.asarray(quantize_int(w, s), np.int32))
         vths.append(int(s))
-    return Weights(tuple(ws), tuple(vths), model_cfg, dict(meta or {}))
+    return tuple(ws), tuple(vths)
+
+
+def save_npz(path: str | Path, layers: dict, vth, **fields) -> None:
+    """Write even integer weights `layers` (name -> array) halved into int8 as `<name>_half`, the thresholds
+    and `fields`, compressed; written aside, then renamed: an interrupted save never leaves half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {f"{n}_half": (np.asarray(w) // 2).astype(np.int8) for n, w in layers.items()}
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as f:
+        np.savez_compressed(f, vth=np.asarray(vth, np.int32), **fields, **arrays)
+    os.replace(tmp, path)
+
+
+def load_layers(z, names) -> tuple[tuple, tuple]:
+    """(int32 weights, int thresholds) of an npz written by `save_npz`."""
+    return tuple(z[f"{n}_half"].astype(np.int32) * 2 for n in names), tuple(int(v) for v in z["vth"])
+
+
+def export(params, model_cfg: ModelConfig, meta: dict | None = None) -> Weights:
+    """Quantise trained flax params into the deployed integer `Weights`."""
+    ws, vths = quantize_layers(params["params"], LAYERS)
+    return Weights(ws, vths, model_cfg, dict(meta or {}))
 
 
 def save(weights: Weights, path: str | Path) -> None:
     """Write `weights` as a compressed npz (weights halved into int8: they are all even)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {f"{n}_half": (w // 2).astype(np.int8) for n, w in zip(LAYERS, weights.w)}
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as f:  # written aside, then renamed: an interrupted save never leaves half a file
-        np.savez_compressed(f, vth=np.asarray(weights.vth, np.int32),
-                            model=json.dumps(dataclasses.asdict(weights.model)),
-                            meta=json.dumps(weights.meta), **arrays)
-    os.replace(tmp, path)
+    save_npz(path, dict(zip(LAYERS, weights.w)), weights.vth,
+             model=json.dumps(dataclasses.asdict(weights.model)), meta=json.dumps(weights.meta))
 
 
 def load_weights(path: str | Path | None = None) -> Weights:
@@ -92,8 +107,8 @@ def load_weights(path: str | Path | None = None) -> Weights:
     z = np.load(path)
     m = json.loads(str(z["model"]))
     m["channels"] = tuple(m["channels"])
-    ws = tuple(z[f"{n}_half"].astype(np.int32) * 2 for n in LAYERS)
-    return Weights(ws, tuple(int(v) for v in z["vth"]), ModelConfig(**m), json.loads(str(z["meta"])))
+    ws, vth = load_layers(z, LAYERS)
+    return Weights(ws, vth, ModelConfig(**m), json.loads(str(z["meta"])))
 
 
 def retime(weights: Weights, du: int) -> Weights:

@@ -159,14 +159,29 @@ def test_cli_home_scan_writes_table_plots_and_resumes(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_robot_scan_tiny(tmp_path):
-    """Robot mode plumbing: 2 points x 1 trial of 5 control steps on the CPU rig, too short to touch the board."""
-    from neurojax.experiments.trials import Overrides, TrialsConfig, build_env
+    """Robot mode plumbing (the setup `neurojax scan` and `neurojax tune` share): 2 points x 1 trial of 5
+    control steps on the CPU rig, too short to touch the board."""
     keys, pts = scan.make_points(["inhibitor.to_selective=-20,-30"])
-    run_chunk = scan.robot_chunk_runner(
-        keys, lambda o: build_env(TrialsConfig(backend="native", rig="cpu", time_limit_s=0.1,
-                                                overrides=Overrides.route(o)))[0], [0], ["usb"])
+    base = scan.robot_trials_config("native", "cpu", 0.1, sets=["controller.success_radius=0.004"])
+    assert (base.backend, base.rig, base.overrides.robot) == ("native", "cpu", ("controller.success_radius=0.004",))
+    scan.check_robot_points(base, pts, keys)
+    run_chunk = scan.robot_chunk_runner(keys, scan.robot_env_builder(base), [0], ["usb"])
     table = sweep.run_sweep(run_chunk, pts, tmp_path, chunk_size=2, resume=False, key_fields=("point",),
                             progress=False)
     assert len(table) == 2
     assert all(r["trials"] == 1 and r["servo_success_rate"] == 0 for r in table)   # 5 steps cannot reach the board
     assert all(set(scan.ROBOT_METRICS) <= set(r) and set(r["by_target"]) == {"usb"} for r in table)
+
+
+def test_robot_setup_names_a_bad_set_or_point_before_building(monkeypatch):
+    from neurojax.experiments import trials
+    monkeypatch.setattr(trials, "build_env", lambda *a, **k: pytest.fail("validation must come first"))
+    with pytest.raises(ValueError, match="--set: .*controller.bogus"):
+        scan.robot_trials_config("native", "auto", 1.0, sets=["controller.bogus=1"])
+    with pytest.raises(ValueError, match="--set: .*camera.bogus"):
+        scan.robot_trials_config("native", "auto", 1.0, sets=["camera.bogus=1"])
+    base = scan.robot_trials_config("native", "auto", 1.0)
+    assert base.rig == "cpu", "auto: the CPU rig on the native backend, as neurojax trials"
+    keys, pts = scan.make_points(["inhibitor.to_selective=-20,-1000"])
+    with pytest.raises(ValueError, match="scan point 1: .*inhibitor.to_selective"):
+        scan.check_robot_points(base, pts, keys)

@@ -28,7 +28,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "trials": ("neurojax.cli.trials", "closed-loop robot trials (search, visual servoing to contact), summary and plots"),
     "harvest": ("neurojax.cli.harvest", "closed-loop trials on development seeds recording the classifier's real input, labelled"),
     "scan": ("neurojax.cli.scan", "grid or random parameter scans over config keys, batched over points and trials"),
-    "tune": ("neurojax.cli.tune", "evolution strategy over config keys on home-pose runs; tuned TOML and held-out check"),
+    "tune": ("neurojax.cli.tune", "evolution strategy over config keys on home-pose runs or robot trials; tuned TOML and held-out check"),
     "export-nir": ("neurojax.cli.export_nir", "write the classifier or the pipeline as a NIR graph with Loihi metadata"),
     "import-nir": ("neurojax.cli.import_nir", "run a NIR graph and check it step by step against the shipped classifier"),
     "export-lava": ("neurojax.cli.export_lava", "write the classifier as lava-dl netx HDF5 and the pipeline as a Lava script"),

@@ -106,25 +106,11 @@ def main(args) -> int:
         print(f"{len(points)} points in {runner.n_groups} structure group(s), {len(seeds) * len(targets)} "
               f"trials each", file=sys.stderr)
     else:
-        import dataclasses
-
-        from neurojax.experiments.trials import TrialsConfig, build_env as build_trials_loop
-        from neurojax.paper import load_config
-        base = TrialsConfig(backend=args.backend, rig=args.rig, numerics=args.numerics, time_limit_s=args.time_limit,
-                            pipeline_config=args.config, overrides=Overrides.route(args.set))
-
-        def build_env(overrides):
-            return build_trials_loop(dataclasses.replace(base, overrides=base.overrides + Overrides.route(overrides)))[0]
-
-        for p in points:   # validate every point (configs, arm, env) before running any
-            try:
-                point = base.overrides + Overrides.route(scan.point_overrides(p, keys))
-                load_config(args.config, list(point.pipeline))
-            except ValueError as err:
-                raise ValueError(f"scan point {p['point']}: {err}") from None
+        base = scan.robot_trials_config(args.backend, args.rig, args.time_limit, args.config, args.set, args.numerics)
+        scan.check_robot_points(base, points, keys)   # every point's configs before any Env is built
         meta.update(time_limit_s=args.time_limit, backend=args.backend, energy=args.energy)
         items = points
-        run_chunk = scan.robot_chunk_runner(keys, build_env, seeds, targets, args.energy, timing)
+        run_chunk = scan.robot_chunk_runner(keys, scan.robot_env_builder(base), seeds, targets, args.energy, timing)
         metrics = scan.ROBOT_METRICS
     table = sweep.run_sweep(run_chunk, items, args.out, chunk_size=args.chunk, resume=args.resume,
                             key_fields=("point",), meta=meta, unit="points", provenance=prov,

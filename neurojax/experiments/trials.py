@@ -52,6 +52,11 @@ def pick_backend(name: str) -> str:
     return "mjx" if any(d.platform == "gpu" for d in jax.devices()) else "native"
 
 
+def pick_rig(name: str, backend: str) -> str:
+    """The rig of a run: `name`, or for "auto" the CPU rig on the native backend and the full rig on MJX."""
+    return name if name != "auto" else ("cpu" if backend == "native" else "full")
+
+
 def build_env(cfg: TrialsConfig):
     """Host side: the configs, the arm, the pipeline and the Env of a trials run, plus what was chosen."""
     from neurojax.experiments.env import make_env, servo_point
@@ -63,7 +68,7 @@ def build_env(cfg: TrialsConfig):
     if cfg.insertion_s is not None and backend != "native":
         raise ValueError(f"--insertion runs on the native backend only, got backend {backend!r}")
     robot_set = (*cfg.overrides.robot, "insertion.enabled=true") if cfg.insertion_s is not None else cfg.overrides.robot
-    rig_name = cfg.rig if cfg.rig != "auto" else ("cpu" if backend == "native" else "full")
+    rig_name = pick_rig(cfg.rig, backend)
     rig = load_rig(RIGS[rig_name], cfg.overrides.rig)
     rcfg = rarm.load_config(cfg.robot_config, [f"backend={json.dumps(backend)}", *robot_set])
     arm = rarm.make_arm(rcfg, rig)

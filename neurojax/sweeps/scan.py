@@ -16,7 +16,8 @@ spikes per socket quadrant, read-out, NSM nodes, actor, spike counts per populat
 at sampled steps for the Loihi energy estimate), and `home_metrics` turns them into the row's
 metrics. Robot mode (`robot_chunk_runner`): closed-loop trials through `neurojax.experiments.closed_loop.run_envs`;
 on MJX a chunk's points of one structure (`closed_loop.structure_key`) are stacked environments
-vmapped over points x trials, on the native backend they run one after another. docs/scan.md.
+vmapped over points x trials, on the native backend they run one after another; `robot_trials_config`
+and `robot_env_builder` make the Envs, for `neurojax scan` and `neurojax tune --mode robot` alike. docs/scan.md.
 """
 from __future__ import annotations
 
@@ -423,13 +424,62 @@ def unpack(pipe, packed: np.ndarray) -> dict[str, np.ndarray]:
 
 
 # ------------------------------------------------------------------------------------ robot mode
+def robot_trials_config(backend: str = "auto", rig: str = "auto", time_limit_s: float = 60.0, config=None,
+                        sets: Sequence[str] = (), numerics: str | None = None):
+    """The `TrialsConfig` of a robot sweep: backend and rig resolved ("auto" as in `neurojax trials`), the
+    fixed `sets` routed to the pipeline, robot and rig configs, each config loaded once so that a bad
+    `--set` raises a ValueError naming it before any Env is built or traced."""
+    from neurojax.experiments.home_pose import RIGS, load_rig
+    from neurojax.experiments.trials import Overrides, TrialsConfig, pick_backend, pick_rig
+    from neurojax.paper import load_config
+    from robot import arm as rarm
+    backend = pick_backend(backend)
+    rig = pick_rig(rig, backend)
+    routed = Overrides.route(sets)
+    try:
+        load_config(config, list(routed.pipeline))
+        load_rig(RIGS[rig], routed.rig)
+        rarm.load_config(None, [f"backend={json.dumps(backend)}", *routed.robot])
+    except ValueError as err:
+        raise ValueError(f"--set: {err}") from None
+    return TrialsConfig(backend=backend, rig=rig, numerics=numerics, time_limit_s=time_limit_s,
+                        pipeline_config=config, overrides=routed)
+
+
+def robot_env_builder(base) -> Callable[[Sequence[str]], Any]:
+    """`build_env(overrides)` for `robot_chunk_runner`: the Env of `base` (a TrialsConfig) with a point's
+    overrides routed like `--set` and applied after the fixed ones."""
+    from neurojax.experiments.trials import Overrides, build_env
+
+    def build(overrides):
+        return build_env(dataclasses.replace(base, overrides=base.overrides + Overrides.route(overrides)))[0]
+
+    return build
+
+
+def check_robot_points(base, points: Sequence[dict], keys: Sequence[str]) -> None:
+    """Load each point's pipeline config (the fixed overrides of `base`, then the point's), so that a bad
+    key or value raises a ValueError naming the point before any Env is built."""
+    from neurojax.experiments.trials import Overrides
+    from neurojax.paper import load_config
+    for p in points:
+        try:
+            routed = base.overrides + Overrides.route(point_overrides(p, keys))
+            load_config(base.pipeline_config, list(routed.pipeline))
+        except ValueError as err:
+            raise ValueError(f"scan point {p['point']}: {err}") from None
+
+
 def robot_chunk_runner(keys: Sequence[str], build_env: Callable[[list[str]], Any], seeds: Sequence[int],
-                       targets: Sequence[str], energy: bool = False, timing: Timing | None = None) -> Callable:
+                       targets: Sequence[str], energy: bool = False, timing: Timing | None = None,
+                       pad_to: int = 0) -> Callable:
     """run_chunk for robot scans: each point's Env (`build_env(overrides)`) runs every trial
     (seeds x targets); on MJX the chunk's points of one structure run as one vmapped program
-    (`neurojax.experiments.closed_loop.run_envs`); the row holds `experiments.trials.summarize`'s
-    success rates under the three rules, classification accuracy, offsets and time (values; 95 % intervals
-    as lists), and `by_target`: target -> rule -> success rate (and -> classification_accuracy)."""
+    (`neurojax.experiments.closed_loop.run_envs`), padded to `pad_to` points by repeating the last Env
+    (its rows dropped) so that chunks of any size share one program shape; the row holds
+    `experiments.trials.summarize`'s success rates under the three rules, classification accuracy,
+    offsets and time (values; 95 % intervals as lists), and `by_target`: target -> rule -> success
+    rate (and -> classification_accuracy)."""
     from neurojax.experiments.trials import summarize
     from neurojax.experiments import closed_loop as rtrial
 
@@ -438,8 +488,9 @@ def robot_chunk_runner(keys: Sequence[str], build_env: Callable[[list[str]], Any
 
     def run_chunk(items):
         envs = [build_env(point_overrides(it, keys)) for it in items]
+        pad = max(0, pad_to - len(envs)) if envs and envs[0].arm.spec.backend == "mjx" else 0
         t0 = time.monotonic()
-        logs = rtrial.run_envs(envs, tr_seeds, tr_targets)
+        logs = rtrial.run_envs(envs + envs[-1:] * pad, tr_seeds, tr_targets)[:len(envs)]
         if timing is not None:
             timing.run_s += time.monotonic() - t0
             timing.point_trials += len(tr_seeds) * len(envs)

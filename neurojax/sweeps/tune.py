@@ -13,6 +13,8 @@ its arguments and a deterministic objective; a resumed run replays the recorded 
 `HomeObjective` is the pipeline's objective: home-pose runs of every point on fixed trials
 (seeds x targets) through `neurojax.sweeps.scan.HomeScan` (batched, one compiled program per structure
 group, shared across generations), scored (final_selection_rate, -spikes_per_step).
+`RobotObjective` scores closed-loop robot trials through `neurojax.sweeps.scan.robot_chunk_runner`
+(on MJX a generation's points of one structure run as one vmapped program), scored `robot_score`.
 `write_tuned_config` writes the best point as a config that `extends` paper.toml and lists only the
 tuned values, each commented "tuned: was X". docs/tuning.md.
 """
@@ -192,12 +194,14 @@ def config_values(space: Sequence[Param], config=None, sets: Sequence[str] = ())
 
 def check_space(space: Sequence[Param], config=None, sets: Sequence[str] = ()) -> None:
     """Load the config at each key's lo and hi (config validation: a bad key or a value outside the
-    hardware's integer range raises a ValueError naming it) before anything runs."""
+    hardware's integer range raises a ValueError naming it) before anything runs. Only pipeline keys
+    are tuned: tuned.toml extends the pipeline config (robot-mode camera/DVS/robot keys are fixed with --set)."""
     from neurojax.paper import load_config
     from neurojax.sweeps.scan import FIXED_RUN_KEYS, WORLD_KEYS
     for p in space:
         if p.key in FIXED_RUN_KEYS or p.key.startswith(WORLD_KEYS):
-            raise ValueError(f"{p.key} cannot be tuned at the home pose (run/camera/DVS/robot key)")
+            raise ValueError(f"{p.key} cannot be tuned (run/camera/DVS/robot key; tuned.toml holds pipeline "
+                             "keys only; in --mode robot fix camera/DVS/robot keys with --set)")
         for v in (p.lo, p.hi):
             try:
                 load_config(config, list(sets) + [f"{p.key}={json.dumps(v)}"])
@@ -210,7 +214,28 @@ def home_score(row: dict) -> tuple[float, float]:
     return (float(row["final_selection_rate"]), -float(row["spikes_per_step"]))
 
 
-class HomeObjective:
+def robot_score(row: dict) -> tuple[float, float]:
+    """(servo_success_rate + servo_success_rate_4mm, -offset_success_mm) of a robot row: the two servo
+    goals, the paper's perimeter rule and the 4 mm rule, counted together; then a smaller offset of the
+    successes. With no success the offset is NaN, which the ES ranks last among equal success counts."""
+    return (float(row["servo_success_rate"]) + float(row["servo_success_rate_4mm"]),
+            -float(row["offset_success_mm"]))
+
+
+class _Objective:
+    """Points -> scores for `tune`: a subclass's `evaluate` gives each point's metrics row (kept in
+    `rows`, point tuple -> row) and its `score` turns a row into the ES's score."""
+
+    def _keep(self, points: Sequence[dict], rows: Sequence[dict]) -> list[dict]:
+        for p, r in zip(points, rows):
+            self.rows[tuple(p[k] for k in self.keys)] = r
+        return list(rows)
+
+    def __call__(self, points: Sequence[dict]) -> list:
+        return [self.score(r) for r in self.evaluate(points)]
+
+
+class HomeObjective(_Objective):
     """Points -> `home_score` of home-pose runs on fixed trials, batched through `scan.HomeScan`.
 
     Compiled programs are kept across calls (per structure group), and each evaluated point's row
@@ -239,13 +264,37 @@ class HomeObjective:
         for f in ("compile_s", "run_s", "point_trials", "compiles", "build_s", "metrics_s"):
             setattr(self.timing, f, getattr(self.timing, f) + getattr(t, f))
         self.timing.steps = t.steps
-        out = [rows[i] for i in range(len(items))]
-        for p, r in zip(points, out):
-            self.rows[tuple(p[k] for k in self.keys)] = r
-        return out
+        return self._keep(points, [rows[i] for i in range(len(items))])
 
-    def __call__(self, points: Sequence[dict]) -> list[tuple[float, float]]:
-        return [home_score(r) for r in self.evaluate(points)]
+    score = staticmethod(home_score)
+
+
+class RobotObjective(_Objective):
+    """Points -> `robot_score` of closed-loop trials (seeds x targets) through `scan.robot_chunk_runner`.
+
+    `build_env(overrides)` makes a point's Env (`scan.robot_env_builder`). The points of one call run
+    `chunk` at a time; on MJX each chunk's points of one structure are one vmapped program, padded to
+    `chunk` points so every call has one program shape.
+    """
+
+    def __init__(self, keys: Sequence[str], build_env: Callable, seeds: Sequence[int], targets: Sequence[str], *,
+                 chunk: int):
+        from neurojax.sweeps import scan
+        if chunk < 1:
+            raise ValueError(f"--chunk must be >= 1, got {chunk}")
+        self.keys, self.chunk = list(keys), int(chunk)
+        self.timing = scan.Timing()
+        self.rows: dict[tuple, dict] = {}
+        self._run = scan.robot_chunk_runner(self.keys, build_env, seeds, targets, timing=self.timing,
+                                            pad_to=self.chunk)
+
+    def evaluate(self, points: Sequence[dict]) -> list[dict]:
+        """The metrics row of each point (`robot_chunk_runner`'s), `chunk` points per call."""
+        points = list(points)
+        rows = [r for lo in range(0, len(points), self.chunk) for r in self._run(points[lo:lo + self.chunk])]
+        return self._keep(points, rows)
+
+    score = staticmethod(robot_score)
 
 
 def per_target(row: dict, targets: Sequence[str]) -> dict[str, float]:

@@ -42,6 +42,9 @@ class InsertionConfig:
     target_force: float = dataclasses.field(default=3.0, metadata=rng(0.0, 1000.0))  # N, push held
     force_gain: float = dataclasses.field(default=0.001, metadata=rng(0.0, 1.0))  # m/s per N of force error
     engage_depth: float = dataclasses.field(default=0.001, metadata=rng(0.0, 0.05))  # m: below, xy is held
+    # m: the tip target never leads the tip by more than this in xy (0: unbounded), so a plug caught on
+    # an edge is not wound up against it and does not snap free with a force spike
+    max_lead: float = dataclasses.field(default=0.0, metadata=rng(0.0, 0.05))
     insert_depth: float = dataclasses.field(default=0.005, metadata=rng(0.0, 0.1))   # m below z = 0: inserted
     # the policy after contact: "classical" (search_action) or "spiking" (the trained population actor,
     # neurojax.paper.insertion_actor, weights `actor_weights`; "" = the shipped ones); both under `reflexes`
@@ -151,10 +154,16 @@ def reflexes(cfg: InsertionConfig, v, tip, push: float, x_des, dt: float) -> np.
     """The reflexes every insertion policy runs under, on its tip velocity v (m/s, f64[3]).
 
     Once the push exceeds `max_force` the target rises at least to the tip's height; once the tip is
-    `engage_depth` below the surface (entering a hole) xy holds and only z acts.
+    `engage_depth` below the surface (entering a hole) xy holds and only z acts; the target's xy stays
+    within `max_lead` of the tip's.
     """
     v = np.array(v, float)
     tip_z = float(np.asarray(tip)[2])
+    if cfg.max_lead > 0:
+        lead = np.asarray(x_des, float)[:2] + v[:2] * dt - np.asarray(tip, float)[:2]
+        d = float(np.hypot(*lead))
+        if d > cfg.max_lead:
+            v[:2] -= lead * (1 - cfg.max_lead / d) / dt
     if float(push) > cfg.max_force:
         v[2] = max(cfg.speed_z, (tip_z - float(np.asarray(x_des)[2])) / dt)
     if tip_z < -cfg.engage_depth:

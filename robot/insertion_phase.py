@@ -18,6 +18,7 @@ class InsertionResult(NamedTuple):
     impact_force_n: float  # N, largest push of the contact step and the first search step (the approach's impact)
     bad: bool              # the physics went bad during the search
     tip: np.ndarray        # f64[T, 3] tip after each control step (m, world)
+    push: np.ndarray       # f64[T] N, largest downward push of each control step
 
 
 Actor = Callable[[np.ndarray, float, int], np.ndarray]  # (target xy offset from impact mm, push N, target) -> v m/s
@@ -41,10 +42,14 @@ def run_insertion(arm: rarm.Arm, state: rarm.ArmState, obs: rarm.ArmObs, target:
     hole = np.asarray(arm.spec.holes[target])
     search = ins.search_init(cfg, obs.tip_pos, rng)
     peak, impact = 0.0, float(obs.push_max)
-    tips = []
+    tips, pushes = [], []
+
+    def result(inserted: bool, time_s: float, bad: bool) -> InsertionResult:
+        return InsertionResult(inserted, time_s, peak, impact, bad, np.array(tips).reshape(-1, 3), np.array(pushes, float))
+
     for k in range(int(round(seconds / dt))):
         if ins.inserted(cfg, hole, obs.tip_pos):
-            return InsertionResult(True, k * dt, peak, impact, False, np.array(tips).reshape(-1, 3))
+            return result(True, k * dt, False)
         if actor is None:
             v = ins.search_action(cfg, search, obs.tip_pos, obs.push_max, state.x_des, k * dt, dt)
         else:
@@ -52,15 +57,15 @@ def run_insertion(arm: rarm.Arm, state: rarm.ArmState, obs: rarm.ArmObs, target:
             v = ins.reflexes(cfg, actor(dxy, float(obs.push_max), target), obs.tip_pos, obs.push_max, state.x_des, dt)
         state, obs = rarm.step_native_velocity(arm, state, v, forces(k))
         if bool(obs.bad):
-            return InsertionResult(False, float("nan"), peak, impact, True, np.array(tips).reshape(-1, 3))
+            return result(False, float("nan"), True)
         if k == 0:
             impact = max(impact, float(obs.push_max))
         else:
             peak = max(peak, float(obs.push_max))
         tips.append(np.asarray(obs.tip_pos, float).copy())
+        pushes.append(float(obs.push_max))
     done = ins.inserted(cfg, hole, obs.tip_pos)
-    n = len(tips)
-    return InsertionResult(done, n * dt if done else float("nan"), peak, impact, False, np.array(tips).reshape(-1, 3))
+    return result(done, len(tips) * dt if done else float("nan"), False)
 
 
 def descend_to_contact(arm: rarm.Arm, state: rarm.ArmState, xy, speed: float, max_steps: int,

@@ -133,6 +133,7 @@ class InsertionLog(NamedTuple):
     time_s: np.ndarray        # f64[B] s from the first contact to insertion
     peak_force_n: np.ndarray  # f64[B] N, largest downward push during the search (after its first step)
     impact_force_n: np.ndarray  # f64[B] N, largest push of the contact step and the search's first step
+    results: list               # [B] each trial's `insertion_phase.InsertionResult` (tip and push per step), or None
 
 
 def run_native_insertion(env: Env, seeds, targets, seconds: float,
@@ -144,7 +145,7 @@ def run_native_insertion(env: Env, seeds, targets, seconds: float,
     """
     from robot import insertion_phase
     B = len(seeds)
-    out = InsertionLog(np.zeros(B, bool), np.full(B, np.nan), np.full(B, np.nan), np.full(B, np.nan))
+    out = InsertionLog(np.zeros(B, bool), np.full(B, np.nan), np.full(B, np.nan), np.full(B, np.nan), [None] * B)
     vib_keys = jnp.stack([trial_keys(int(s))[3] for s in seeds])
     index = {name: socketboard.SOCKETS.index(name) for name in set(targets)}
     actor = spiking_actor(env.arm.spec.insertion)
@@ -159,6 +160,7 @@ def run_native_insertion(env: Env, seeds, targets, seconds: float,
                                           np.random.default_rng([int(seeds[i]), 1]), forces, actor)
         out.inserted[i], out.time_s[i], out.peak_force_n[i] = r.inserted, r.time_s, r.peak_force_n
         out.impact_force_n[i] = r.impact_force_n
+        out.results[i] = r
 
     return run_native(env, seeds, targets, perturb, on_end=search), out
 

@@ -44,7 +44,7 @@ class InsertionConfig:
     engage_depth: float = dataclasses.field(default=0.001, metadata=rng(0.0, 0.05))  # m: below, xy is held
     # m: the tip target never leads the tip by more than this in xy (0: unbounded), so a plug caught on
     # an edge is not wound up against it and does not snap free with a force spike
-    max_lead: float = dataclasses.field(default=0.0, metadata=rng(0.0, 0.05))
+    max_lead: float = dataclasses.field(default=0.002, metadata=rng(0.0, 0.05))
     insert_depth: float = dataclasses.field(default=0.005, metadata=rng(0.0, 0.1))   # m below z = 0: inserted
     # the policy after contact: "classical" (search_action) or "spiking" (the trained population actor,
     # neurojax.paper.insertion_actor, weights `actor_weights`; "" = the shipped ones); both under `reflexes`
@@ -153,9 +153,9 @@ def search_action(cfg: InsertionConfig, s: SearchState, tip, push: float, x_des,
 def reflexes(cfg: InsertionConfig, v, tip, push: float, x_des, dt: float) -> np.ndarray:
     """The reflexes every insertion policy runs under, on its tip velocity v (m/s, f64[3]).
 
-    Once the push exceeds `max_force` the target rises at least to the tip's height; once the tip is
-    `engage_depth` below the surface (entering a hole) xy holds and only z acts; the target's xy stays
-    within `max_lead` of the tip's.
+    The target's xy stays within `max_lead` of the tip's; once the tip is `engage_depth` below the
+    surface (entering a hole) xy holds and, while the push is under `target_force`, the target descends
+    at `speed_z`; once the push exceeds `max_force` the target rises at least to the tip's height.
     """
     v = np.array(v, float)
     tip_z = float(np.asarray(tip)[2])
@@ -164,10 +164,12 @@ def reflexes(cfg: InsertionConfig, v, tip, push: float, x_des, dt: float) -> np.
         d = float(np.hypot(*lead))
         if d > cfg.max_lead:
             v[:2] -= lead * (1 - cfg.max_lead / d) / dt
-    if float(push) > cfg.max_force:
-        v[2] = max(cfg.speed_z, (tip_z - float(np.asarray(x_des)[2])) / dt)
     if tip_z < -cfg.engage_depth:
         v[:2] = 0.0
+        if float(push) < cfg.target_force:
+            v[2] = min(v[2], -cfg.speed_z)
+    if float(push) > cfg.max_force:
+        v[2] = max(cfg.speed_z, (tip_z - float(np.asarray(x_des)[2])) / dt)
     return v
 
 

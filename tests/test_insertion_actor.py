@@ -122,7 +122,22 @@ def test_shipped_actor_does_not_insert_a_misplaced_plug(plug_arm):
     s, o = I.descend_to_contact(plug_arm, A.reset(plug_arm, rng), np.array([0.0, 0.0]), 0.005, 3000, _still)
     r = I.run_insertion(plug_arm, s, o, ETH, 30.0, rng, _still, spiking_actor(plug_arm.spec.insertion))
     assert not r.inserted and not r.bad and r.tip[:, 2].min() > -5e-4
-    assert r.peak_force_n < 2 * plug_arm.spec.insertion.max_force  # pressed, never crashed (a hard limit is open)
+    assert r.peak_force_n <= plug_arm.spec.insertion.max_force
+
+
+@pytest.mark.parametrize("lead, caught", [(0.0, True), (None, False)])
+def test_lead_bound_keeps_a_caught_plug_under_the_force_limit(lead, caught):
+    """A landing 10 mm off its hole (development seed 300039) whose plug catches on the hole's edge: with
+    an unbounded target lead the arm winds up and the plug snaps free above `max_force`; with the
+    shipped `max_lead` the push stays under it."""
+    sets = ["insertion.enabled=true", 'insertion.opening="plug"', 'insertion.policy="spiking"']
+    arm = A.make_arm(A.load_config(overrides=sets + ([f"insertion.max_lead={lead}"] if lead is not None else [])))
+    c = arm.spec.insertion
+    rng = np.random.default_rng(300039)
+    s, o = I.descend_to_contact(arm, A.reset(arm, rng), np.array([-0.029406, -0.027709]), 0.005, 3000, _still)
+    r = I.run_insertion(arm, s, o, ETH, 30.0, rng, _still, spiking_actor(c))
+    assert not r.bad and len(r.push) == len(r.tip) and r.peak_force_n == pytest.approx(r.push[1:].max())
+    assert (r.peak_force_n > c.max_force) == caught, r.peak_force_n
 
 
 def test_cli_trains_an_actor_and_costs_it_on_loihi(tmp_path):

@@ -270,3 +270,18 @@ def test_compiled_programs_are_kept_on_disk_unless_no_cache(tmp_path):
     assert not cache.exists() or not any(cache.glob("jit_*"))
     subprocess.run(cmd + ["--out", str(tmp_path / "b")], env=env, check=True, capture_output=True)
     assert any(p.name.startswith("jit_run") for p in cache.iterdir())
+
+
+def test_gpu_runs_are_deterministic_unless_xla_flags_say_otherwise(monkeypatch, tmp_path):
+    """Every command turns XLA's deterministic GPU ops on; XLA_FLAGS that name the flag are kept as given."""
+    import os
+
+    from neurojax import cli
+    from neurojax.cli import determinism
+    monkeypatch.delenv("XLA_FLAGS", raising=False)
+    assert cli.main(["report", str(tmp_path / "missing")]) == 2
+    assert os.environ["XLA_FLAGS"] == "--xla_gpu_deterministic_ops=true"
+    monkeypatch.setenv("XLA_FLAGS", "--xla_gpu_deterministic_ops=false --xla_dump_to=/tmp/x")
+    assert determinism.enable() == "--xla_gpu_deterministic_ops=false --xla_dump_to=/tmp/x"
+    monkeypatch.setenv("XLA_FLAGS", "--xla_dump_to=/tmp/x")
+    assert determinism.enable() == "--xla_dump_to=/tmp/x --xla_gpu_deterministic_ops=true"

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -31,6 +32,7 @@ def test_keys_hashes_and_versions():
     assert p["overrides"] == ["actor.latch_to_y=-128"] and p["command"] == ["neurojax", "x"]
     assert set(p["versions"]) == {"python", "jax", "jaxlib", "mujoco", "mujoco_mjx", "numpy", "flax"}
     assert p["versions"]["jax"] and p["device"]["platform"] and p["device"]["device_kind"]
+    assert p["device"]["xla_flags"] == os.environ.get("XLA_FLAGS", "")
     json.dumps(p)
 
 

@@ -4,7 +4,8 @@ Errors end in one line on stderr: a ValueError or FileNotFoundError (bad argumen
 exits 2, any other OSError (a file-system failure during the work) 1. Ctrl-C or SIGTERM exits 130
 with one line: the KeyboardInterrupt's message if a command gives one (e.g. `raise
 KeyboardInterrupt("interrupted: 3 of 8 recorded in DIR; rerun with --resume")`), else "interrupted".
-Compiled programs are kept on disk between runs (`cache.py`) unless `--no-cache` is given.
+Compiled programs are kept on disk between runs (`cache.py`) unless `--no-cache` is given; GPU runs
+repeat bit for bit (`determinism.py`).
 """
 from __future__ import annotations
 
@@ -93,6 +94,8 @@ def _sigterm_interrupts():
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     name = f"neurojax {args.command}"
+    from neurojax.cli import determinism
+    determinism.enable()
     if not args.no_cache:
         from neurojax.cli import cache
         cache.enable()

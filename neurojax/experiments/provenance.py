@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -91,10 +92,12 @@ def versions() -> dict[str, str | None]:
 
 
 def device() -> dict[str, Any]:
-    """The default JAX device's platform and kind, and how many devices there are."""
+    """The default JAX device's platform and kind, how many devices there are, and `XLA_FLAGS` (which
+    decide, e.g., whether GPU results repeat bit for bit: `neurojax.cli.determinism`)."""
     import jax
     devs = jax.devices()
-    return {"platform": devs[0].platform, "device_kind": devs[0].device_kind, "count": len(devs)}
+    return {"platform": devs[0].platform, "device_kind": devs[0].device_kind, "count": len(devs),
+            "xla_flags": os.environ.get("XLA_FLAGS", "")}
 
 
 def config_label(path: Path) -> str:

@@ -5,8 +5,9 @@
 #   reproduce  neurojax reproduce --seed 1000000 --seeds 50         (home pose, 50 seeds per target)
 #   repeat     eval250 again: its records.csv must equal the first run's
 #   chunk125   eval250 at --chunk 125: its records.csv must equal the first run's
-#   determinism  eval250 twice with XLA_FLAGS=--xla_gpu_deterministic_ops=true: the two records.csv must
-#              be equal; their wall times beside eval250's (same call) give the flag's cost
+#   determinism  eval250 twice with XLA's deterministic GPU ops off (XLA_FLAGS=--xla_gpu_deterministic_ops=false;
+#              the neurojax command turns them on): their records.csv differ; their wall times beside
+#              eval250's and repeat's (same call) give the flag's cost
 #   parts      benchmarks/determinism_parts.py (64 trials, 150 steps) with and without the flag: which
 #              part of the step (camera + DVS, pipeline, physics) differs from the same inputs (give it a
 #              call of its own: each mode compiles its four programs anew)
@@ -65,9 +66,9 @@ for stage in $STAGES; do
     repeat) trials repeat; same repeat ;;
     chunk125) trials chunk125 --chunk 125; same chunk125 ;;
     determinism)
-      XLA_FLAGS="${XLA_FLAGS:-} --xla_gpu_deterministic_ops=true" trials det1
-      XLA_FLAGS="${XLA_FLAGS:-} --xla_gpu_deterministic_ops=true" trials det2
-      same det2 det1 ;;
+      XLA_FLAGS="${XLA_FLAGS:-} --xla_gpu_deterministic_ops=false" trials nondet1
+      XLA_FLAGS="${XLA_FLAGS:-} --xla_gpu_deterministic_ops=false" trials nondet2
+      same nondet2 nondet1 ;;
     parts)
       for f in deterministic default; do   # the flag's run first, each given at most half of what is left
         [ $f = deterministic ] && x="${XLA_FLAGS:-} --xla_gpu_deterministic_ops=true" || x="${XLA_FLAGS:-}"

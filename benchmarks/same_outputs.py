@@ -5,7 +5,7 @@ are identical and how many differ in each column, then every differing cell; exi
 
     python benchmarks/same_outputs.py runs/before/usb/traces.npz runs/after/usb/traces.npz
     python benchmarks/same_outputs.py runs/before/tr16/records.csv runs/after/tr16/records.csv
-    python benchmarks/same_outputs.py docs/results/reproduce_eval_mjx/fixed.json docs/results/reproduce_eval_cpu/fixed.json
+    python benchmarks/same_outputs.py docs/results/reproduce_eval_mjx/fixed.json docs/results/archive/reproduce_eval_cpu_476ba8e0/fixed.json
 """
 from __future__ import annotations
 

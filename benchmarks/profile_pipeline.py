@@ -104,6 +104,7 @@ def main() -> None:
         prm, st = net.params.neurons[k], net.state.neurons[k]
 
         def upd(x, prm=prm, st=st):
+            x = x.reshape(st.u.shape)
             return model.step(prm, st._replace(u=st.u + x, v=st.v + x), x, jnp.int32(1))[0]
         rows.append(("population", k, p.model, _scan_us(upd, a, args.repeats) - empty))
     for kind, name, typ, us in sorted(rows, key=lambda r: -r[3]):

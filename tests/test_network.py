@@ -156,6 +156,48 @@ def test_blocksum_alltoall_conv2d():
             for j in range(3):
                 ref[o, i, j] = (eff[o] * padded[:, 2 * i:2 * i + 3, 2 * j:2 * j + 3]).sum()
     np.testing.assert_array_equal(np.asarray(c2.apply(c2.table(), jnp.asarray(img.reshape(-1)))), ref.reshape(-1))
+    assert c2.input_channels() is None  # every output channel reads both inputs: im2col
+
+
+def _conv2d_reference(eff, img, stride, padding):
+    o, _, kh, kw = eff.shape
+    padded = np.pad(img, ((0, 0), (padding[0],) * 2, (padding[1],) * 2)).astype(np.int64)
+    ho, wo = (padded.shape[1] - kh) // stride[0] + 1, (padded.shape[2] - kw) // stride[1] + 1
+    return np.array([[[(eff[k] * padded[:, stride[0] * i:stride[0] * i + kh, stride[1] * j:stride[1] * j + kw]).sum()
+                       for j in range(wo)] for i in range(ho)] for k in range(o)])
+
+
+@pytest.mark.parametrize("numerics", ["fixed", "float"])
+@pytest.mark.parametrize("case", ["pool", "one input", "one input each"])
+def test_conv2d_one_input_channel_per_output(case, numerics):
+    """Kernels whose output channels each read one input channel (pooling, a single input channel)
+    take the strided-slice path; it equals the convolution."""
+    rng = np.random.default_rng(3)
+    if case == "pool":
+        kern, src, stride, padding = np.zeros((3, 3, 2, 2)), (3, 6, 8), (2, 2), (0, 0)
+        kern[np.arange(3), np.arange(3)] = rng.integers(1, 4, (3, 2, 2))
+    elif case == "one input":
+        kern, src, stride, padding = rng.integers(-9, 10, (4, 1, 3, 3)), (1, 7, 6), (1, 1), (1, 1)
+    else:
+        kern, src, stride, padding = np.zeros((3, 2, 3, 3)), (2, 7, 7), (2, 1), (1, 0)
+        kern[np.arange(3), [1, 0, 1]] = rng.integers(-9, 10, (3, 3, 3))
+    c2 = Conv2d(kernel=kern, stride=stride, padding=padding)
+    c2 = c2.bind("k", src, c2.out_shape(src), numerics)
+    assert c2.input_channels() is not None
+    img = rng.random(src) < 0.5
+    ref = _conv2d_reference(c2.effective(kern), img, stride, padding)
+    got = np.asarray(c2.apply(c2.table(), jnp.asarray(img.reshape(-1))))
+    np.testing.assert_array_equal(got, ref.reshape(-1))
+
+
+def test_state_arrays_keep_the_population_shape():
+    net = build(NetworkSpec({"f": LIF((4, 5), bias_mant=np.arange(20))}, (Connect("x", "f", OneToOne()),),
+                            inputs={"x": (4, 5)}))
+    st = net.state
+    assert st.neurons["f"].u.shape == st.neurons["f"].v.shape == st.spikes["f"].shape == st.inputs["x"].shape == (4, 5)
+    assert net.params.neurons["f"].bias_mant.shape == (4, 5)
+    s2, _ = net.step(net.params, st, {"x": jnp.ones(20, bool)})
+    assert jax.tree.map(jnp.shape, s2) == jax.tree.map(jnp.shape, st)
 
 
 def test_refractory_and_reset_models():

@@ -269,20 +269,15 @@ class Convolution(Connection):
         return acc
 
     def _box_sum(self, x: Array) -> Array:
-        """Spike count of each kernel window (clipped to the field): B0 @ img @ B1 with banded 0/1 matrices.
-
-        Exact: float32 for binary spikes (counts < 2^24), int32 for other fixed-point inputs. Matrix
-        products do not fuse into their consumers, where shifted adds would be recomputed per output.
-        """
+        """Spike count of each kernel window (clipped to the field): a window sum along the rows, then
+        one along the columns of the transposed image (exact int32 in fixed point)."""
         S0, S1 = self.src_shape
-        dt = (jnp.float32 if x.dtype == jnp.bool_ else jnp.int32) if self.fixed else self.dtype
-        img = x.reshape(S0, S1).astype(dt)
-        out = img
+        img = x.reshape(S0, S1).astype(jnp.int32 if self.fixed else self.dtype)
         if self.centre[0]:
-            out = _matvec(jnp.asarray(_band(S0, self.centre[0]), dt), out)
+            img = _window_sum(img, self.centre[0])
         if self.centre[1]:
-            out = _matvec(out, jnp.asarray(_band(S1, self.centre[1]), dt))
-        return out.astype(jnp.int32) if self.fixed else out
+            img = _window_sum(img.T, self.centre[1]).T
+        return img
 
     def dense_matrix(self):
         S0, S1 = self.src_shape
@@ -295,10 +290,11 @@ class Convolution(Connection):
         return np.where(inside, vals, pad).reshape(S0 * S1, S0 * S1)
 
 
-def _band(n: int, c: int) -> np.ndarray:
-    """[n, n] 0/1 matrix with ones where |i - j| <= c: a window of half-width c along one axis."""
-    i = np.arange(n)
-    return (np.abs(i[:, None] - i[None, :]) <= c).astype(np.int32)
+def _window_sum(x: Array, c: int) -> Array:
+    """Sum of rows i - c .. i + c (zero outside) for each row i: a reduce_window, 2x faster on the CPU
+    than a banded 0/1 matrix product (BENCHMARKS.md)."""
+    c = min(c, x.shape[0] - 1)
+    return lax.reduce_window(x, jnp.zeros((), x.dtype), lax.add, (2 * c + 1, 1), (1, 1), ((c, c), (0, 0)))
 
 
 # ------------------------------------------------------------------------- one-to-one and full
@@ -416,7 +412,9 @@ class Conv2d(Connection):
     Source (in, H, W) -> destination (out, H', W') with zero padding; computed as one matrix product
     of the kernel [out, in kh kw] with the image patches [in kh kw, H' W'] (im2col), in float32 at
     highest precision, exact for integer weights while every sum stays below 2^24 (else int32).
-    On the CPU 1.3-12x faster than lax.conv at the classifier's shapes (BENCHMARKS.md).
+    On the CPU 1.3-12x faster than lax.conv at the classifier's shapes (BENCHMARKS.md). A kernel whose
+    output channels each read one input channel (pooling, a single input channel) is a weighted sum
+    of strided slices instead (`_sliced_conv`, exact int32 in fixed point), 2-8x faster on the CPU.
     """
 
     kernel: Any = None
@@ -445,13 +443,40 @@ class Conv2d(Connection):
         k = self.effective(self.kernel)
         return WeightTable(self._store(k, np.abs(k).sum(axis=(1, 2, 3)).max() < _EXACT_F32))
 
+    def input_channels(self) -> np.ndarray | None:
+        """The input channel each output channel reads, where each reads at most one (else None)."""
+        used = self.effective(self.kernel).any(axis=(2, 3))  # [out, in]
+        return used.argmax(axis=1) if (used.sum(axis=1) <= 1).all() else None
+
     def apply(self, t: WeightTable, x: Array) -> Array:
         o, i, kh, kw = t.w.shape
-        patches = _patches(x.reshape(self.src_shape).astype(t.w.dtype), (kh, kw), self.stride, self.padding)
+        img = x.reshape(self.src_shape)
+        src = self.input_channels()
+        if src is not None:
+            dt = jnp.int32 if self.fixed else self.dtype
+            acc = _sliced_conv(t.w.astype(dt), img.astype(dt), src, self.stride, self.padding)
+            return self.finish(acc.reshape(-1))
+        patches = _patches(img.astype(t.w.dtype), (kh, kw), self.stride, self.padding)
         return self.finish(_matvec(t.w.reshape(o, i * kh * kw), patches).reshape(-1))
 
     def dense_matrix(self):
         raise NotImplementedError("Conv2d has no dense form here; use its kernel")
+
+
+def _sliced_conv(w: Array, img: Array, src: np.ndarray, stride, padding) -> Array:
+    """[in, H, W] -> [out, H', W'] when output channel o reads input channel src[o] only: one strided
+    slice of the padded image per kernel tap, weighted per output channel (no patch matrix)."""
+    o, _, kh, kw = w.shape
+    (sy, sx), (py, px) = stride, padding
+    p = jnp.pad(img[src], ((0, 0), (py, py), (px, px)))
+    ho, wo = (p.shape[1] - kh) // sy + 1, (p.shape[2] - kw) // sx + 1
+    wk = w[np.arange(o), src]
+    acc = jnp.zeros((o, ho, wo), w.dtype)
+    for a in range(kh):
+        for b in range(kw):
+            tap = lax.slice(p, (0, a, b), (o, a + (ho - 1) * sy + 1, b + (wo - 1) * sx + 1), (1, sy, sx))
+            acc = acc + wk[:, a, b, None, None] * tap
+    return acc
 
 
 def _patches(img: Array, kshape, stride, padding) -> Array:

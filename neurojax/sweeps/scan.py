@@ -206,7 +206,7 @@ def _home_trial(net, onehot, pops, cls_out, pack, params, state, events, user):
 
     def body(s, ev):
         s, _ = net.step(params, s, {"events": ev, "user": user, "contact": contact})
-        sp = s.spikes
+        sp = {k: v.reshape(-1) for k, v in s.spikes.items()}
         out = {"sel": sp["selective"].astype(jnp.int32) @ onehot, "cls": sp[cls_out],
                "nsm": jnp.concatenate([sp[k] for k in NSM_NODES]), "actor": sp["actor"],
                "count": jnp.stack([sp[k].sum(dtype=jnp.int32) for k in pops])}

@@ -19,48 +19,48 @@ class FloatLIFParams(NamedTuple):
     du: Array                 # float, fraction of u lost per step
     dv: Array                 # float, fraction of v lost per step
     vth: Array                # float, threshold
-    bias: Array               # float, scalar or [n]
+    bias: Array               # float, scalar or [*shape]
     reset_interval: Array     # int32, 0 = never reset
     reset_offset: Array       # int32
     refractory_period: Array  # int32
 
 
 class FloatLIFState(NamedTuple):
-    u: Array    # float[n]
-    v: Array    # float[n]
-    end: Array  # int32[n], last step of the refractory period
+    u: Array    # float[*shape]
+    v: Array    # float[*shape]
+    end: Array  # int32[*shape], last step of the refractory period
 
 
-def _leaf(x, n: int, dtype) -> Array:
+def _leaf(x, shape: tuple[int, ...], dtype) -> Array:
     a = np.asarray(x)
-    return jnp.asarray(a.reshape(n) if a.ndim else a, dtype)
+    return jnp.asarray(a.reshape(shape) if a.ndim else a, dtype)
 
 
 def params(spec: NeuronSpec, dtype=jnp.float32) -> FloatLIFParams:
     """Float parameters mapped from the Loihi integers of `spec`."""
-    n = spec.size
+    shape = spec.shape
     mant = np.asarray(spec.bias_mant, np.float64)
     bias = mant * np.exp2(np.asarray(spec.bias_exp, np.float64)) / 64.0
     return FloatLIFParams(
-        _leaf((np.asarray(spec.du, np.float64) + 1) / 4096, n, dtype),
-        _leaf(np.asarray(spec.dv, np.float64) / 4096, n, dtype),
-        _leaf(np.asarray(spec.vth, np.float64), n, dtype),
-        _leaf(bias, n, dtype),
-        _leaf(spec.reset_interval, n, jnp.int32),
-        _leaf(spec.reset_offset, n, jnp.int32),
-        _leaf(spec.refractory_period, n, jnp.int32))
+        _leaf((np.asarray(spec.du, np.float64) + 1) / 4096, shape, dtype),
+        _leaf(np.asarray(spec.dv, np.float64) / 4096, shape, dtype),
+        _leaf(np.asarray(spec.vth, np.float64), shape, dtype),
+        _leaf(bias, shape, dtype),
+        _leaf(spec.reset_interval, shape, jnp.int32),
+        _leaf(spec.reset_offset, shape, jnp.int32),
+        _leaf(spec.refractory_period, shape, jnp.int32))
 
 
 def init(spec: NeuronSpec, dtype=jnp.float32) -> FloatLIFState:
-    n = spec.size
-    u = jnp.broadcast_to(_leaf(np.asarray(spec.u0, np.float64) / 64, n, dtype), (n,))
-    v = jnp.broadcast_to(_leaf(np.asarray(spec.v0, np.float64) / 64, n, dtype), (n,))
-    return FloatLIFState(u, v, jnp.zeros((n,), jnp.int32))
+    shape = spec.shape
+    u = jnp.broadcast_to(_leaf(np.asarray(spec.u0, np.float64) / 64, shape, dtype), shape)
+    v = jnp.broadcast_to(_leaf(np.asarray(spec.v0, np.float64) / 64, shape, dtype), shape)
+    return FloatLIFState(u, v, jnp.zeros(shape, jnp.int32))
 
 
 def step(p: FloatLIFParams, s: FloatLIFState, a: Array, t: Array, resets: str = "param",
          refractory: bool = True) -> tuple[Array, FloatLIFState]:
-    """One floating-point step. a: float[n] input; t: int32 Lava time step. -> bool[n] spikes.
+    """One floating-point step. a: float[*shape] input; t: int32 Lava time step. -> bool[*shape] spikes.
 
     `resets` / `refractory`: the static shortcuts of `loihi_lif.step`.
     """

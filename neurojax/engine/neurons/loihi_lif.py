@@ -20,7 +20,7 @@ class LIFParams(NamedTuple):
     du: Array                 # int32, current decay 0..4095 (Lava applies du + 1)
     dv: Array                 # int32, voltage decay 0..4095
     vth: Array                # int32, threshold mantissa (compared with v as vth << 6)
-    bias_mant: Array          # int32, bias mantissa, scalar or [n]; a leaf so it can change at run time
+    bias_mant: Array          # int32, bias mantissa, scalar or [*shape]; a leaf so it can change at run time
     bias_exp: Array           # int32, bias exponent (negative: arithmetic right shift)
     reset_interval: Array     # int32, 0 = never reset
     reset_offset: Array       # int32
@@ -28,27 +28,27 @@ class LIFParams(NamedTuple):
 
 
 class LIFState(NamedTuple):
-    u: Array    # int32[n], synaptic current
-    v: Array    # int32[n], membrane voltage (0 after a spike)
-    end: Array  # int32[n], last step of the refractory period (v frozen while t <= end)
+    u: Array    # int32[*shape], synaptic current
+    v: Array    # int32[*shape], membrane voltage (0 after a spike)
+    end: Array  # int32[*shape], last step of the refractory period (v frozen while t <= end)
 
 
-def _leaf(x, n: int, dtype) -> Array:
+def _leaf(x, shape: tuple[int, ...], dtype) -> Array:
     a = np.asarray(x)
-    return jnp.asarray(a.reshape(n) if a.ndim else a, dtype)
+    return jnp.asarray(a.reshape(shape) if a.ndim else a, dtype)
 
 
 def params(spec: NeuronSpec) -> LIFParams:
     """Integer parameters of a population (validated beforehand by the network builder)."""
-    n = spec.size
-    return LIFParams(*(_leaf(getattr(spec, f), n, jnp.int32) for f in LIFParams._fields))
+    shape = spec.shape
+    return LIFParams(*(_leaf(getattr(spec, f), shape, jnp.int32) for f in LIFParams._fields))
 
 
 def init(spec: NeuronSpec) -> LIFState:
-    n = spec.size
-    u = jnp.broadcast_to(_leaf(spec.u0, n, jnp.int32), (n,))
-    v = jnp.broadcast_to(_leaf(spec.v0, n, jnp.int32), (n,))
-    return LIFState(u, v, jnp.zeros((n,), jnp.int32))
+    shape = spec.shape
+    u = jnp.broadcast_to(_leaf(spec.u0, shape, jnp.int32), shape)
+    v = jnp.broadcast_to(_leaf(spec.v0, shape, jnp.int32), shape)
+    return LIFState(u, v, jnp.zeros(shape, jnp.int32))
 
 
 def is_reset_step(p: LIFParams, t: Array) -> Array:
@@ -59,7 +59,7 @@ def is_reset_step(p: LIFParams, t: Array) -> Array:
 
 def step(p: LIFParams, s: LIFState, a: Array, t: Array, resets: str = "param",
          refractory: bool = True) -> tuple[Array, LIFState]:
-    """One Loihi 2 step of every neuron. a: int32[n] input; t: int32 Lava time step. -> bool[n] spikes.
+    """One Loihi 2 step of every neuron. a: int32[*shape] input; t: int32 Lava time step. -> bool[*shape] spikes.
 
     Static shortcuts where the spec fixes the outcome (same values, fewer operations): `resets`
     "never" (reset_interval 0) or "always" (reset_interval 1: u and v start every step at 0) instead

@@ -414,7 +414,7 @@ class Conv2d(Connection):
     highest precision, exact for integer weights while every sum stays below 2^24 (else int32).
     On the CPU 1.3-12x faster than lax.conv at the classifier's shapes (BENCHMARKS.md). A kernel whose
     output channels each read one input channel (pooling, a single input channel) is a weighted sum
-    of strided slices instead (`_sliced_conv`, exact int32 in fixed point), 2-8x faster on the CPU.
+    of strided slices instead (`_sliced_conv`, exact int32 in fixed point; pooling 5-10x faster on the CPU).
     """
 
     kernel: Any = None

@@ -37,7 +37,7 @@ def run(seed: int, target: str, policy: str, seconds: float):
     log, ins = trial.run_native_insertion(env, [seed], [target], seconds)
     rec = {**trial.record(env, log, 0, target), **trial.insertion_record(ins, 0)}
     n = rec["steps"]
-    return env, rec, trial.unpack(env, log.packed[0, :n]), log.tip[0, :n], ins.results[0]
+    return env, rec, trial.unpack(env, log.packed[0, :n]), log.tip[0, :n], ins[0]
 
 
 def snapshot(ax, spikes, t: int, title: str, labels=None) -> None:

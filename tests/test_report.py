@@ -96,3 +96,19 @@ def test_report_errors_name_the_folder(tmp_path, capsys):
     shifted = _folder(tmp_path / "s", [{**_record(k, "usb", True, True, True), "seed": k} for k in range(2)])
     assert cli.main(["report", str(other), str(shifted)]) == 2
     assert "no common trials" in capsys.readouterr().err
+
+
+def test_insertion_folders_report_the_insertion_and_its_pushes_against_the_limit():
+    """An `--insertion` folder's table adds inserted (beside the real robot's 70 %), time and the pushes
+    above `insertion.max_force`, counted from its records; a paired report adds an `inserted` row."""
+    run = report.load_run(RESULTS / "insertion_eval250_spiking")
+    rows = {r[0]: r for r in report.headline_rows(run)}
+    ins = rows["inserted, of the servo successes (paper's rule)"]
+    assert ins[2] == str(sum(r["success"] for r in run.records)) and "70%" in ins[3]
+    peaks = [r["peak_force_n"] for r in run.records if r["contact"]]
+    over = rows["searches pushing above the 10 N limit (largest push)"]
+    assert over[1] == f"{sum(p > 10 for p in peaks)} ({max(peaks):.1f} N)" and over[2] == str(len(peaks))
+    old = report.load_run(RESULTS / "archive" / "insertion_eval250_spiking_69403e5")
+    c = report.paired(run, old).counts["insertion"]
+    assert c["both"] + c["only_a"] == sum(r["inserted"] for r in run.records)
+    assert "insertion" not in report.paired(report.load_run(RESULTS / "eval250_mjx"), run).counts

@@ -127,25 +127,16 @@ def run_native(env: Env, seeds, targets, perturb: Callable | None = None, on_end
     return log
 
 
-class InsertionLog(NamedTuple):
-    """The insertion phase of a batch of trials ([B]; NaN / False where a trial had no contact)."""
-    inserted: np.ndarray      # bool[B]
-    time_s: np.ndarray        # f64[B] s from the first contact to insertion
-    peak_force_n: np.ndarray  # f64[B] N, largest downward push during the search (after its first step)
-    impact_force_n: np.ndarray  # f64[B] N, largest push of the contact step and the search's first step
-    results: list               # [B] each trial's `insertion_phase.InsertionResult` (tip and push per step), or None
-
-
 def run_native_insertion(env: Env, seeds, targets, seconds: float,
-                         perturb: Callable | None = None) -> tuple[StepLog, InsertionLog]:
-    """`run_native`, then from each trial's first contact the classical insertion search for up to `seconds`.
+                         perturb: Callable | None = None) -> tuple[StepLog, list]:
+    """`run_native`, then from each trial's first contact the insertion search for up to `seconds`;
+    returns the StepLog and each trial's `insertion_phase.InsertionResult` (None without a contact).
 
     The search draws its gaussian points from the trial's seed and runs without the camera vibration
     forces unless `insertion.vibrate` (then it continues the trial's); docs/robot.md "Insertion".
     """
     from robot import insertion_phase
-    B = len(seeds)
-    out = InsertionLog(np.zeros(B, bool), np.full(B, np.nan), np.full(B, np.nan), np.full(B, np.nan), [None] * B)
+    out: list = [None] * len(seeds)
     vib_keys = jnp.stack([trial_keys(int(s))[3] for s in seeds])
     index = {name: socketboard.SOCKETS.index(name) for name in set(targets)}
     actor = spiking_actor(env.arm.spec.insertion)
@@ -156,11 +147,8 @@ def run_native_insertion(env: Env, seeds, targets, seconds: float,
         n_sub = env.arm.spec.n_substeps
         forces = ((lambda k: np.asarray(vibrations(env, vib_keys[i:i + 1], jnp.int32(t + 2 + k))[0], float))
                   if env.arm.spec.insertion.vibrate else (lambda k: np.zeros((n_sub, 3))))
-        r = insertion_phase.run_insertion(env.arm, state, obs, index[targets[i]], seconds,
-                                          np.random.default_rng([int(seeds[i]), 1]), forces, actor)
-        out.inserted[i], out.time_s[i], out.peak_force_n[i] = r.inserted, r.time_s, r.peak_force_n
-        out.impact_force_n[i] = r.impact_force_n
-        out.results[i] = r
+        out[i] = insertion_phase.run_insertion(env.arm, state, obs, index[targets[i]], seconds,
+                                               np.random.default_rng([int(seeds[i]), 1]), forces, actor)
 
     return run_native(env, seeds, targets, perturb, on_end=search), out
 
@@ -174,10 +162,14 @@ def spiking_actor(cfg) -> Callable | None:
     return partial(insertion_actor.policy, insertion_actor.load_actor(cfg.actor_weights or None))
 
 
-def insertion_record(log: InsertionLog, i: int) -> dict:
-    """The insertion fields of trial i's record (docs/trials.md)."""
-    return {"inserted": bool(log.inserted[i]), "insertion_time_s": float(log.time_s[i]),
-            "peak_force_n": float(log.peak_force_n[i]), "impact_force_n": float(log.impact_force_n[i])}
+def insertion_record(results: list, i: int) -> dict:
+    """The insertion fields of trial i's record (docs/trials.md; False / NaN without a contact)."""
+    r = results[i]
+    if r is None:
+        return {"inserted": False, "insertion_time_s": float("nan"), "peak_force_n": float("nan"),
+                "impact_force_n": float("nan")}
+    return {"inserted": bool(r.inserted), "insertion_time_s": float(r.time_s), "peak_force_n": float(r.peak_force_n),
+            "impact_force_n": float(r.impact_force_n)}
 
 
 # ------------------------------------------------------------------------------ MJX backend

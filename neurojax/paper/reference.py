@@ -21,6 +21,11 @@ def trials_text() -> dict:
     return dict(_table()["trials"]["text"])
 
 
+def insertion() -> dict:
+    """The insertion figures of the real robot (text)."""
+    return dict(_table()["insertion"])
+
+
 def timeline() -> dict:
     """The on-chip home-pose timeline, event -> the paper's step (text)."""
     return dict(_table()["timeline"])

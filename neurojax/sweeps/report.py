@@ -21,7 +21,7 @@ RULE_TEXT = {"servo_success_rate": "servo success: plug footprint on the target'
              "servo_success_rate_outline": "servo success: plug centre inside the target's painted outline",
              "servo_success_rate_4mm": "servo success: plug centre within {r:g} mm of the target's centre"}
 SHORT_RULE = {"servo_success_rate": "perimeter (paper)", "servo_success_rate_outline": "outline",
-              "servo_success_rate_4mm": "{r:g} mm"}
+              "servo_success_rate_4mm": "{r:g} mm", "insertion": "inserted"}
 OUTCOMES = ("success", "wrong socket", "off any socket", "no contact")
 # summary.json keys not recomputed from records: the command's own, and the paper's figures (configs/)
 CLI_KEYS = ("meta", "energy_note", "provenance", "seed_set", "success_radius_mm", "paper_simulated")
@@ -197,6 +197,29 @@ def headline_rows(run: Run) -> list[list[str]]:
              ["bad physics (NaN)", fmt_rate(s["bad_rate"]), str(s["bad_rate"]["n"]), ""]]
     if _ok(s["energy_mj"]["value"]):
         rows.append(["Loihi 2 energy per trial", fmt_mean(s["energy_mj"], "mJ", 0), str(s["energy_mj"]["n"]), ""])
+    if "insertion_success_rate_servo" in s:
+        rows += insertion_rows(run)
+    return rows
+
+
+def insertion_rows(run: Run) -> list[list[str]]:
+    """The insertion phase (`neurojax trials --insertion`): inserted, time, and the pushes against the
+    robot config's `insertion.max_force`, for the searches and for the contact steps apart."""
+    from neurojax.paper import reference
+    from robot import arm as rarm
+    s = run.summary
+    limit = rarm.load_config(_path_or_none(run.meta.get("robot_config")),
+                             list(run.meta.get("robot_set", []))).insertion.max_force
+    rows = [["inserted, of the servo successes (paper's rule)", fmt_rate(s["insertion_success_rate_servo"]),
+             str(s["insertion_success_rate_servo"]["n"]), reference.insertion()["inserted_of_servo_successes"]],
+            ["inserted, of all trials", fmt_rate(s["insertion_success_rate"]), str(s["insertion_success_rate"]["n"]), ""],
+            ["time from contact to insertion", fmt_mean(s["mean_insertion_time_s"], "s"),
+             str(s["mean_insertion_time_s"]["n"]), ""]]
+    for name, field in (("searches", "peak_force_n"), ("contact steps", "impact_force_n")):
+        f = [v for v in (_float(r.get(field)) for r in run.records) if _ok(v)]
+        over = sum(v > limit for v in f)
+        rows.append([f"{name} pushing above the {limit:g} N limit (largest push)",
+                     f"{over} ({max(f, default=math.nan):.1f} N)", str(len(f)), ""])
     return rows
 
 
@@ -255,7 +278,8 @@ def paired(a: Run, b: Run) -> Paired:
     if not common or any(A[k]["seed"] != B[k]["seed"] or A[k]["target"] != B[k]["target"] for k in common):
         raise ValueError(f"{a.path} and {b.path}: no common trials with the same seed and target")
     counts = {}
-    for key, field in SUCCESS_RULES.items():
+    both_inserted = all("inserted" in A[k] and "inserted" in B[k] for k in common)
+    for key, field in {**SUCCESS_RULES, **({"insertion": "inserted"} if both_inserted else {})}.items():
         x = [(bool(A[k][field]), bool(B[k][field])) for k in common]
         only_a, only_b = sum(p and not q for p, q in x), sum(q and not p for p, q in x)
         counts[key] = {"both": sum(p and q for p, q in x), "only_a": only_a, "only_b": only_b,

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from functools import partial
 from pathlib import Path
 from typing import NamedTuple
 
@@ -265,6 +266,14 @@ def forward_kinematics(arm: Arm, q) -> Kinematics:
 
 
 # ------------------------------------------------------------------------------------ reset/step
+def _tip_mjx(m, q, site: int):
+    """The tip site's position at joint angles q (MJX kinematics). Under vmap `reset` maps it one trial at
+    a time: vmapped over q with the model an argument of the program (as `neurojax trials` passes it),
+    XLA:CPU takes ~50x longer to compile it (371 s against 7 s, BENCHMARKS.md "Compile time")."""
+    from mujoco import mjx
+    return mjx.kinematics(m, mjx.make_data(m).replace(qpos=q)).site_xpos[site]
+
+
 def reset(arm: Arm, key) -> ArmState:
     """A trial's initial state: home pose plus gaussian joint noise (not joint 3), at rest.
 
@@ -273,10 +282,8 @@ def reset(arm: Arm, key) -> ArmState:
     """
     s = arm.spec
     if s.backend == "mjx":
-        from mujoco import mjx
         q = jnp.asarray(arm.home_q) + jnp.asarray(arm.q_noise) * jax.random.normal(key, (s.nq,))
-        d = mjx.kinematics(arm.mjx_model, mjx.make_data(arm.mjx_model).replace(qpos=q))
-        x = d.site_xpos[s.tip_site]
+        x = jax.custom_batching.sequential_vmap(partial(_tip_mjx, site=s.tip_site))(arm.mjx_model, q)
         z = jnp.zeros(s.nv)
         return ArmState(q, z, z, jnp.zeros(()), x, jnp.zeros((s.window, 5), jnp.int32),
                         jnp.zeros((), bool), jnp.zeros((), bool))

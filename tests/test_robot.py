@@ -178,6 +178,19 @@ def test_mjx_model_matches_the_native_model_at_home():
     np.testing.assert_allclose(np.asarray(d.site_xpos[arm.spec.tip_site]), tip.tip_pos, atol=1e-5)
 
 
+def test_mjx_reset_under_vmap_puts_the_tip_target_at_each_trials_tip():
+    """Vmapped with the arm an argument of the program (as `neurojax trials` runs it), `reset` gives each
+    trial its own noisy pose and a tip target at that pose's tip (native kinematics of the same angles)."""
+    import jax
+    arm = A.make_arm(A.load_config(overrides=['backend="mjx"']))
+    keys = jax.random.split(jax.random.PRNGKey(3), 3)
+    s = jax.jit(lambda a, k: jax.vmap(lambda k: A.reset(a, k))(k))(arm, keys)
+    q = np.asarray(s.qpos)
+    assert q.shape == (3, arm.spec.nq) and not np.allclose(q[0], q[1])
+    for qi, x in zip(q, np.asarray(s.x_des)):
+        np.testing.assert_allclose(x, A.forward_kinematics(arm, qi.astype(float)).tip_pos, atol=1e-5)
+
+
 @pytest.mark.slow
 def test_mjx_matches_native_one_step():
     """One control step from the same state, same forces (free space; compile ~40-100 s on 2 CPUs)."""

@@ -26,8 +26,8 @@ import numpy as np
 from neurojax.experiments import env as E
 from neurojax.experiments import trials as cmd
 from neurojax.experiments.seeds import check_development_seeds
-from robot import arm as rarm
-from robot import event_camera
+
+import step_parts as P
 
 
 @jax.jit
@@ -57,29 +57,7 @@ def main(argv=None):
     keys = jnp.stack([jax.random.PRNGKey(it["seed"]) for it in items])
     user = jnp.asarray(np.stack([env.pipe.user_input(it["target"]) for it in items]))
 
-    @jax.jit
-    def sense(env, s):
-        def one(s):
-            k_bins, _, k_trem = s.keys
-            t = (s.t + 1).astype(jnp.float32)
-            p = E.poses(env, s.cam_pos, s.cam_mat, k_trem, t)
-            return event_camera.frame_bin(env.board, env.cam, env.dvs_params, s.sensor,
-                                          jax.random.fold_in(k_bins, s.t + 1), p, kernel=env.kernel,
-                                          unroll=env.rig.dvs.unroll)
-        return jax.vmap(one)(s)
-
-    @jax.jit
-    def brain(env, s, events):
-        def one(s, ev):
-            inputs = {"events": ev, "user": s.user, "contact": jnp.reshape(s.contact, (1,))}
-            return env.pipe.net.step(env.pipe.net.params, s.net, inputs)[0]
-        return jax.vmap(one)(s, events)
-
-    @jax.jit
-    def body(env, s, actor):
-        return jax.vmap(lambda st, c, kv, t: rarm.step_mjx(env.arm, st, c, E.vibration(env, kv, t)))(
-            s.arm, actor, s.keys[:, 1], s.t + 1)
-
+    sense, brain, body = (jax.jit(f) for f in (P.sense, P.brain, P.body))
     step = jax.jit(jax.vmap(partial(E.step, env)))
     parts = {"camera+dvs": [], "pipeline": [], "physics": []}
     worst = dict.fromkeys(parts, 0.0)
@@ -88,7 +66,7 @@ def main(argv=None):
     for t in range(a.steps):
         ev = [sense(env, state) for _ in range(2)]
         net = [brain(env, state, ev[0][2]) for _ in range(2)]
-        actor = net[0].spikes["actor"].reshape(-1, 5).astype(jnp.int32)
+        actor = P.actor_spikes(net[0])
         arm = [body(env, state, actor) for _ in range(2)]
         for name, (x, y) in (("camera+dvs", ev), ("pipeline", net), ("physics", arm)):
             d = float(_diff(x, y))

@@ -15,6 +15,7 @@ kernel) are invisible to the cost analysis, so their limit is left out.
 
     python benchmarks/profile_step.py --batch 1024 --out profile.json    # one GPU
     python benchmarks/profile_step.py --batch 4 --rig cpu --reps 3       # this CPU (small)
+    python benchmarks/profile_step.py --batch 2 --rig cpu --kinematics   # the reset's kinematics alone
 """
 from __future__ import annotations
 
@@ -32,34 +33,8 @@ from neurojax.experiments import env as E
 from neurojax.experiments import trials as cmd
 from neurojax.experiments.seeds import check_development_seeds
 from robot import arm as rarm
-from robot import event_camera
 
-
-def _parts(env, segment: int) -> dict:
-    """name -> function of (env, state) (the pipeline's also of the bin's input spikes), vmapped over trials."""
-    def sense(env, s):
-        def one(s):
-            k_bins, _, k_trem = s.keys
-            p = E.poses(env, s.cam_pos, s.cam_mat, k_trem, (s.t + 1).astype(jnp.float32))
-            return event_camera.frame_bin(env.board, env.cam, env.dvs_params, s.sensor,
-                                          jax.random.fold_in(k_bins, s.t + 1), p, kernel=env.kernel,
-                                          unroll=env.rig.dvs.unroll)[2]
-        return jax.vmap(one)(s)
-
-    def brain(env, s, events):
-        def one(s, ev):
-            inputs = {"events": ev, "user": s.user, "contact": jnp.reshape(s.contact, (1,))}
-            return env.pipe.net.step(env.pipe.net.params, s.net, inputs)[0]
-        return jax.vmap(one)(s, events)
-
-    def body(env, s):
-        actor = s.net.spikes["actor"].reshape(-1, 5).astype(jnp.int32)
-        return jax.vmap(lambda st, c, kv, t: rarm.step_mjx(env.arm, st, c, E.vibration(env, kv, t)))(
-            s.arm, actor, s.keys[:, 1], s.t + 1)
-
-    return {"camera+dvs": sense, "pipeline": brain, "physics": body,
-            "step": lambda env, s: jax.vmap(partial(E.step, env))(s),
-            "rollout": lambda env, s: closed_loop._rollout_trials(env, s, segment)}
+import step_parts as P
 
 
 def _cost(compiled) -> dict:
@@ -67,6 +42,27 @@ def _cost(compiled) -> dict:
     c = compiled.cost_analysis()
     c = c[0] if isinstance(c, (list, tuple)) else (c or {})
     return {"flops": float(c.get("flops", 0.0)), "bytes": float(c.get("bytes accessed", 0.0))}
+
+
+def _kinematics(env, keys) -> dict:
+    """Compile seconds of the reset's tip kinematics (`robot.arm._tip_mjx`) with the arm an argument:
+    vmapped over trials, for one trial, and mapped one trial at a time under vmap (as `reset` does),
+    and whether the vmapped and the mapped tips are equal bit for bit."""
+    site = env.arm.spec.tip_site
+    tip = partial(rarm._tip_mjx, site=site)
+    q = jax.jit(jax.vmap(lambda k: rarm.reset(env.arm, k).qpos))(keys)
+    ways = {"vmapped": (lambda arm, q: jax.vmap(lambda q: tip(arm.mjx_model, q))(q), q),
+            "one_trial": (lambda arm, q: tip(arm.mjx_model, q), q[0]),
+            "mapped": (lambda arm, q: jax.vmap(lambda q: jax.custom_batching.sequential_vmap(tip)(arm.mjx_model, q))(q), q)}
+    out, tips = {}, {}
+    for name, (fn, x) in ways.items():
+        t = time.perf_counter()
+        compiled = jax.jit(fn).lower(env.arm, x).compile()
+        out[f"{name}_compile_s"] = round(time.perf_counter() - t, 2)
+        tips[name] = np.asarray(compiled(env.arm, x))
+        print(name, out[f"{name}_compile_s"], flush=True)
+    out["vmapped_equals_mapped"] = bool(np.array_equal(tips["vmapped"], tips["mapped"]))
+    return out
 
 
 def _time(fn, args, reps: int) -> float:
@@ -89,6 +85,8 @@ def main(argv=None) -> None:
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--peak-tflops", type=float, default=67.0)
     ap.add_argument("--peak-tbs", type=float, default=3.35)
+    ap.add_argument("--kinematics", action="store_true",
+                    help="only compile the reset's tip kinematics three ways (vmapped, one trial, mapped as reset does)")
     ap.add_argument("--out", default=None, help="also write the JSON here")
     a = ap.parse_args(argv)
     check_development_seeds(range(a.seed, a.seed + a.batch), "--seed")
@@ -122,14 +120,21 @@ def main(argv=None) -> None:
         print(name, json.dumps(row), flush=True)
         return compiled
 
+    if a.kinematics:
+        res["kinematics"] = _kinematics(env, keys)
+        print(json.dumps(res["kinematics"]), flush=True)
+        if a.out:
+            with open(a.out, "w") as f:
+                json.dump(res, f, indent=1)
+        return
     reset = measure("reset", lambda env, k, u: jax.vmap(partial(E.reset, env))(k, u), (env, keys, user))
     state = reset(env, keys, user)
-    state = jax.jit(jax.vmap(partial(E.step, env)))(state)      # one real step, so spikes and poses are live
-    for name, fn in _parts(env, a.segment).items():
-        args = (env, state, events) if name == "pipeline" else (env, state)
-        compiled = measure(name, fn, args, a.segment if name == "rollout" else 1)
-        if name == "camera+dvs":
-            events = compiled(env, state)
+    step = measure("step", lambda env, s: jax.vmap(partial(E.step, env))(s), (env, state))
+    state = step(env, state)                                  # one real step, so spikes and poses are live
+    sense = measure("camera+dvs", P.sense, (env, state))
+    measure("pipeline", P.brain, (env, state, sense(env, state)[2]))
+    measure("physics", P.body, (env, state, P.actor_spikes(state.net)))
+    measure("rollout", lambda env, s: closed_loop._rollout_trials(env, s, a.segment), (env, state), a.segment)
     print(json.dumps(res, indent=1))
     if a.out:
         with open(a.out, "w") as f:

@@ -269,7 +269,7 @@ def forward_kinematics(arm: Arm, q) -> Kinematics:
 def _tip_mjx(m, q, site: int):
     """The tip site's position at joint angles q (MJX kinematics). Under vmap `reset` maps it one trial at
     a time: vmapped over q with the model an argument of the program (as `neurojax trials` passes it),
-    XLA:CPU takes ~50x longer to compile it (371 s against 7 s, BENCHMARKS.md "Compile time")."""
+    XLA:CPU takes ~50x longer to compile it (BENCHMARKS.md "Compile time")."""
     from mujoco import mjx
     return mjx.kinematics(m, mjx.make_data(m).replace(qpos=q)).site_xpos[site]
 

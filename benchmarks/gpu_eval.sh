@@ -20,7 +20,8 @@
 #   tune       neurojax tune --mode robot on development seeds (16 seeds x 4 targets = 64 trials per point,
 #              30 s, 8 points per generation as one vmapped program, held-out seeds 800000.., 32 x 4) over
 #              the servo's keys of TUNE_SPACE; resumes the folder TUNE_FROM (a previous call's tune/) if given,
-#              so a tune longer than one call goes on where it stopped; writes tune/tuned.toml
+#              so a tune longer than one call goes on where it stopped (at a later commit too, if the sources,
+#              configs and weights are those the folder recorded); writes tune/tuned.toml
 #   ablate     the circuits the paper does not have, each turned off, 128 trials each on development
 #              seeds (--seed 300000, full rig, 30 s): variants named in ABLATE (default: all six)
 #   profile    benchmarks/profile_step.py --batch 1024: each part of the closed-loop step (camera + DVS,
@@ -57,6 +58,16 @@ trials() {  # name, extra args
     --seed 1000000 --backend mjx --rig full --chunk 250 --no-energy --out "$W/$name" "${CFG[@]}" "$@" \
     > "$W/$name.log" 2>&1
   tail -22 "$W/$name.log"
+}
+same_code() {  # does the run recorded in meta.json $1 have today's sources, configs and weights?
+  python3 - "$1" <<'PY'
+import json, sys
+from neurojax.experiments import provenance as p
+old = json.load(open(sys.argv[1]))["provenance"]
+now = {"source_sha256": p.source_sha256(), "classifier_weights_sha256": p.sha256_file("neurojax/data/classifier.npz"),
+       "config_sha256": {k: p.sha256_file(k) for k in old["config_sha256"]}}
+sys.exit(0 if all(old.get(k) == v for k, v in now.items()) else 1)
+PY
 }
 same() {  # the records of two runs, cell for cell: run $1 against ${2:-eval250}
   local ref=${2:-eval250}
@@ -124,7 +135,9 @@ for stage in $STAGES; do
         tail -8 "$W/ablate_$v.log"
       done ;;
     tune)
-      if [ -n "${TUNE_FROM:-}" ]; then cp -r "$TUNE_FROM" "$W/tune"; set -- --resume; else set --; fi
+      if [ -n "${TUNE_FROM:-}" ]; then cp -r "$TUNE_FROM" "$W/tune"; set -- --resume
+        same_code "$W/tune/meta.json" && set -- "$@" --allow-provenance-change   # only the commit differs
+      else set --; fi
       for k in ${TUNE_SPACE:-actor.neuron.vth=40:100 actor.from_selective=2:8 tracking.to_selective=2:12 \
                 inhibitor.to_selective=-40:-8 selective.input_weight=4:16 memory.to_selective=-15:-1}; do
         set -- "$@" --space "$k"

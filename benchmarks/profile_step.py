@@ -122,19 +122,15 @@ def main(argv=None) -> None:
 
     if a.kinematics:
         res["kinematics"] = _kinematics(env, keys)
-        print(json.dumps(res["kinematics"]), flush=True)
-        if a.out:
-            with open(a.out, "w") as f:
-                json.dump(res, f, indent=1)
-        return
-    reset = measure("reset", lambda env, k, u: jax.vmap(partial(E.reset, env))(k, u), (env, keys, user))
-    state = reset(env, keys, user)
-    step = measure("step", lambda env, s: jax.vmap(partial(E.step, env))(s), (env, state))
-    state = step(env, state)                                  # one real step, so spikes and poses are live
-    sense = measure("camera+dvs", P.sense, (env, state))
-    measure("pipeline", P.brain, (env, state, sense(env, state)[2]))
-    measure("physics", P.body, (env, state, P.actor_spikes(state.net)))
-    measure("rollout", lambda env, s: closed_loop._rollout_trials(env, s, a.segment), (env, state), a.segment)
+    else:
+        reset = measure("reset", lambda env, k, u: jax.vmap(partial(E.reset, env))(k, u), (env, keys, user))
+        state = reset(env, keys, user)
+        step = measure("step", lambda env, s: jax.vmap(partial(E.step, env))(s), (env, state))
+        state = step(env, state)                                  # one real step, so spikes and poses are live
+        sense = measure("camera+dvs", P.sense, (env, state))
+        measure("pipeline", P.brain, (env, state, sense(env, state)[2]))
+        measure("physics", P.body, (env, state, P.actor_spikes(state.net)))
+        measure("rollout", lambda env, s: closed_loop._rollout_trials(env, s, a.segment), (env, state), a.segment)
     print(json.dumps(res, indent=1))
     if a.out:
         with open(a.out, "w") as f:

@@ -98,6 +98,11 @@ def _dist(values) -> str:
     return f"{q[1]:.0f}{spread} (n={v.size})"
 
 
+def reached(row: dict) -> bool:
+    """A home-pose run's success: the last peak on the target and the EB1 CoS fired."""
+    return row["final_selection"] == row["target"] and row["cos_step"] is not None
+
+
 def table(rows: list[dict], targets) -> str:
     """Markdown: per target the final-selection rate, expected actor output rate and event steps."""
     from neurojax.experiments.stats import rate_ci
@@ -106,7 +111,7 @@ def table(rows: list[dict], targets) -> str:
     lines = [head, "|" + "---|" * (3 + len(EVENTS))]
     for t in list(targets) + ["all"]:
         rs = [r for r in rows if t in ("all", r["target"])]
-        hits = [r["final_selection"] == r["target"] and r["cos_step"] is not None for r in rs]
+        hits = [reached(r) for r in rs]
         ok, est = sum(hits), rate_ci(hits)
         ci = f" [{est.lo:.0%}, {est.hi:.0%}]" if est.lo == est.lo else ""
         cos = sum(r["cos_step"] is not None for r in rs)

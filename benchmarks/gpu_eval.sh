@@ -21,12 +21,15 @@
 #              30 s, 8 points per generation as one vmapped program, held-out seeds 800000.., 32 x 4) over
 #              the servo's keys of TUNE_SPACE; resumes the folder TUNE_FROM (a previous call's tune/) if given,
 #              so a tune longer than one call goes on where it stopped (at a later commit too, if the sources,
-#              configs and weights are those the folder recorded); writes tune/tuned.toml
+#              configs and weights are those the folder recorded, or TUNE_ALLOW_CHANGE=1: meta.json's `resumed`
+#              records each resume's provenance); TUNE_GENERATIONS may differ from the folder's (go on, or
+#              stop earlier); writes tune/tuned.toml
 #   ablate     the circuits the paper does not have, each turned off, 128 trials each on development
 #              seeds (--seed 300000, full rig, 30 s): variants named in ABLATE (default: all six)
 #   profile    benchmarks/profile_step.py --batch 1024: each part of the closed-loop step (camera + DVS,
 #              pipeline, physics, whole step, a 100-step rollout, reset): compile time, run time, roofline
 # CONFIG=FILE runs eval250, repeat, chunk125, reproduce and tune with that pipeline config (--config).
+# EVAL_TUNED=1: the stages after tune run with the tune's tune/tuned.toml instead.
 # Usage: OUT=DIR [STAGES="eval250 reproduce"] [CONFIG=configs/tuned.toml] [LIMIT=585] bash benchmarks/gpu_eval.sh
 # Needs mujoco and mujoco-mjx 4.1 importable (wheels in .whl/ are installed to /tmp/site if present).
 # Outputs: DIR/gpu_eval.tgz (re-packed after each stage: each stage's console log and outputs); the JAX
@@ -136,7 +139,8 @@ for stage in $STAGES; do
       done ;;
     tune)
       if [ -n "${TUNE_FROM:-}" ]; then cp -r "$TUNE_FROM" "$W/tune"; set -- --resume
-        same_code "$W/tune/meta.json" && set -- "$@" --allow-provenance-change   # only the commit differs
+        # only the commit differs, or TUNE_ALLOW_CHANGE=1 says the source change leaves the trials as they were
+        { same_code "$W/tune/meta.json" || [ "${TUNE_ALLOW_CHANGE:-0}" = 1 ]; } && set -- "$@" --allow-provenance-change
       else set --; fi
       for k in ${TUNE_SPACE:-actor.neuron.vth=40:100 actor.from_selective=2:8 tracking.to_selective=2:12 \
                 inhibitor.to_selective=-40:-8 selective.input_weight=4:16 memory.to_selective=-15:-1}; do
@@ -146,7 +150,8 @@ for stage in $STAGES; do
         --rig full --time-limit 30 --trials 16 --seed 700000 --targets all --heldout-trials 32 \
         --heldout-seed 800000 --generations ${TUNE_GENERATIONS:-4} --popsize 8 --sigma0 0.15 --tune-seed 1 \
         --out "$W/tune" "${CFG[@]}" "$@" > "$W/tune.log" 2>&1
-      tail -25 "$W/tune.log" ;;
+      tail -25 "$W/tune.log"
+      if [ "${EVAL_TUNED:-0}" = 1 ] && [ -f "$W/tune/tuned.toml" ]; then CFG=(--config "$W/tune/tuned.toml"); fi ;;
     profile)
       /usr/bin/time -f "profile wall %e s" timeout $(left 5) python3 benchmarks/profile_step.py --batch 1024 \
         --out "$W/profile_step.json" > "$W/profile.log" 2>&1

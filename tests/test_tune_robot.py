@@ -72,6 +72,11 @@ def test_robot_tune_tiny_writes_consistent_outputs_and_resumes(tmp_path, monkeyp
     assert len((out / "progress.jsonl").read_text().splitlines()) == 2
     assert _same(json.loads((out / "tune.json").read_text())["best_score"], top)
     assert len(json.loads((out / "meta.json").read_text())["resumed"]) == 1
+    # a resume may stop earlier (or go on longer): the strategy's first generations do not depend on it
+    assert cli.main(resume + ["--generations", "1"]) == 0
+    assert calls == [] and len((out / "progress.jsonl").read_text().splitlines()) == 2
+    assert json.loads((out / "meta.json").read_text())["generations"] == 1
+    assert json.loads((out / "tune.json").read_text())["best"] == progress[0]["best"]
 
 
 def test_robot_score_ranks_both_rules_then_offset_nan_last():

@@ -18,7 +18,8 @@ def add_arguments(p) -> None:
                         "robot trials, score (servo success + 4 mm success, -offset): docs/tuning.md")
     p.add_argument("--space", action="append", default=[], metavar="KEY=LO:HI",
                    help="tune KEY within [LO, HI] (both integers: integer values); repeat")
-    p.add_argument("--generations", type=int, default=4, help="generations of the evolution strategy")
+    p.add_argument("--generations", type=int, default=4,
+                   help="generations of the evolution strategy (a resume may give more, to go on, or fewer)")
     p.add_argument("--popsize", type=int, default=6, help="points per generation (lambda)")
     p.add_argument("--mu", type=int, default=0, help="parents per generation (default popsize // 2)")
     p.add_argument("--sigma0", type=float, default=0.3, help="initial step, fraction of each key's range")
@@ -130,15 +131,17 @@ def main(args) -> int:
             raise ValueError(f"--resume: {out} holds no tuning run to resume (no progress.jsonl and meta.json); "
                              "run without --resume")
         recorded = json.loads((out / "meta.json").read_text())
-        old = {"mode": "home", **{k: v for k, v in recorded.items() if k not in ("provenance", "resumed")}}
-        if old != meta:
+        # the strategy's draws do not depend on the number of generations, so a resume may change it
+        fixed = ("provenance", "resumed", "generations")
+        old = {"mode": "home", **{k: v for k, v in recorded.items() if k not in fixed}}
+        if old != {k: v for k, v in meta.items() if k != "generations"}:
             raise ValueError(f"--resume: {out}/meta.json was written with other arguments: {old}")
         prov.check_resume(recorded.get("provenance"), provenance_now, out, args.allow_provenance_change)
         for line in progress.read_text().splitlines():
             rec = json.loads(line)
             for pt, s in zip(rec["points"], rec["scores"]):
                 memo[tuple(pt[k] for k in keys)] = s
-        recorded["resumed"] = [*recorded.get("resumed", []), provenance_now]
+        recorded.update(generations=args.generations, resumed=[*recorded.get("resumed", []), provenance_now])
     else:
         progress.unlink(missing_ok=True)
         recorded = {**meta, "provenance": provenance_now}

@@ -335,6 +335,12 @@ def _control(arm: Arm, state: ArmState, command, q, x, R, jacp, jacr, bias):
     return ctrl, x_des, buf
 
 
+def _vibration_stops_at_touch(s: ArmSpec) -> bool:
+    """With the insertion on and `insertion.vibrate` off, the camera's vibration forces stop at the first
+    substep whose FT reading is a contact: the approach's impact is then the descent's, not the chatter's."""
+    return bool(s.insertion.enabled and not s.insertion.vibrate)
+
+
 def _bad_obs(arm: Arm, state: ArmState) -> ArmObs:
     n = arm.spec.n_substeps
     nan = np.full(3, np.nan)
@@ -393,12 +399,14 @@ def _step_native(arm: Arm, state: ArmState, command, forces: np.ndarray) -> tupl
         ok = bool(np.isfinite(ctrl).all())
     if ok:
         d.ctrl[:] = ctrl
+        cut, touched = _vibration_stops_at_touch(s), False
         for k in range(n):
-            d.xfrc_applied[s.cam_body, :3] = forces[k]
+            d.xfrc_applied[s.cam_body, :3] = 0.0 if touched else forces[k]
             mujoco.mj_step(m, d)
             cam_pos[k] = d.site_xpos[s.cam_site]
             cam_mat[k] = d.site_xmat[s.cam_site].reshape(3, 3) * MUJOCO_TO_CAMERA
             ft[k] = d.site_xmat[s.ft_site].reshape(3, 3) @ d.sensordata[s.ft_adr:s.ft_adr + 3]
+            touched = cut and (touched or bool(ctl.contact_from_ft(ft[k], arm.ft_baseline, s.ctrl.contact_force)))
         warned = any(d.warning[i].number > warn0[i] for i in range(len(d.warning)))
         ok = (not warned and np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
               and np.abs(d.qvel).max() < VEL_LIMIT)
@@ -435,13 +443,17 @@ def step_mjx(arm: Arm, state: ArmState, counts: jax.Array, forces: jax.Array) ->
                                 jacp.T, jacr.T, d.qfrc_bias)
     d = d.replace(ctrl=ctrl)
 
-    def sub(d, f):
-        d = d.replace(xfrc_applied=d.xfrc_applied.at[s.cam_body, :3].set(f))
+    cut = _vibration_stops_at_touch(s)
+
+    def sub(carry, f):
+        d, touched = carry
+        d = d.replace(xfrc_applied=d.xfrc_applied.at[s.cam_body, :3].set(jnp.where(touched, 0.0, f)))
         d = mjx.step(m, d)
         ftw = d.site_xmat[s.ft_site] @ d.sensordata[s.ft_adr:s.ft_adr + 3]
-        return d, (d.site_xpos[s.cam_site], d.site_xmat[s.cam_site] * jnp.asarray(MUJOCO_TO_CAMERA), ftw)
+        touched = touched | (cut & ctl.contact_from_ft(ftw, jnp.asarray(arm.ft_baseline), s.ctrl.contact_force))
+        return (d, touched), (d.site_xpos[s.cam_site], d.site_xmat[s.cam_site] * jnp.asarray(MUJOCO_TO_CAMERA), ftw)
 
-    d, (cam_pos, cam_mat, ft) = jax.lax.scan(sub, d, forces)
+    (d, _), (cam_pos, cam_mat, ft) = jax.lax.scan(sub, (d, jnp.zeros((), bool)), forces)
     bad = (jnp.asarray(state.bad) | ~finite_in | ~jnp.isfinite(d.qpos).all() | ~jnp.isfinite(d.qvel).all()
            | (jnp.abs(d.qvel).max() >= VEL_LIMIT) | ~jnp.isfinite(ctrl).all())
     touch = ctl.contact_from_ft(ft, jnp.asarray(arm.ft_baseline), s.ctrl.contact_force).any() & ~bad

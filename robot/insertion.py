@@ -50,8 +50,9 @@ class InsertionConfig:
     # neurojax.paper.insertion_actor, weights `actor_weights`; "" = the shipped ones); both under `reflexes`
     policy: str = dataclasses.field(default="classical", metadata=choices("classical", "spiking"))
     actor_weights: str = ""
-    # keep the trial's camera vibration forces during the search; off by default: the search uses only
-    # the FT sensor, and the white forces (redrawn every 2 ms) make the plug chatter, with ~10 N spikes
+    # keep the trial's camera vibration forces during the search; off by default: they stop at the substep
+    # after the first touch (the search uses only the FT sensor, and the white forces, redrawn every 2 ms,
+    # make the plug chatter, with ~10 N spikes)
     vibrate: bool = False
 
 

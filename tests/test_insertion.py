@@ -95,6 +95,22 @@ def test_far_off_does_not_insert_and_never_exceeds_the_force_limit(arm):
     assert 0.5 * arm.spec.insertion.target_force < r.peak_force_n <= arm.spec.insertion.max_force
 
 
+def test_vibration_stops_at_the_first_touching_substep():
+    """With `insertion.vibrate` off, forces after a substep whose FT reading is a contact are not applied."""
+    late = np.zeros((10, 3))
+    late[1:, :2] = 30.0                      # large forces from the second substep on; the plug touches from the first
+    for vibrate, same in ((False, True), (True, False)):
+        arm = A.make_arm(A.load_config(overrides=["insertion.enabled=true", f"insertion.vibrate={str(vibrate).lower()}"]))
+        s, o = I.descend_to_contact(arm, A.reset(arm, np.random.default_rng(SEED)), [0.0, -0.02], 0.005, 3000, _still)
+        assert bool(o.contact)
+        v = np.array([0.0, 0.0, -0.005])     # still pressing down
+        _, still = A.step_native_velocity(arm, s, v, _still(0))
+        _, shaken = A.step_native_velocity(arm, s, v, late)
+        assert bool(still.contact) and bool(shaken.contact)
+        assert np.array_equal(still.tip_pos, shaken.tip_pos) == same, vibrate
+        assert (float(shaken.push_max) == float(still.push_max)) == same, vibrate
+
+
 def test_search_action_force_rules():
     c = ins.InsertionConfig(enabled=True)
     s = ins.SearchState(np.zeros(2), np.array([[0.001, 0.0]]), 1.0)

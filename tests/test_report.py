@@ -79,6 +79,8 @@ def test_report_cli_tables_and_paired_comparison(tmp_path, capsys):
     assert "75 % [41, 93]" in out and "seeds 1000000..1000007 (evaluation)" in out
     assert "38 % [14, 69]" in out and "12 % [2, 47]" in out       # outline 3 / 8, 4 mm 1 / 8
     assert "provenance: not recorded" in out
+    usb = next(line for line in out.splitlines() if line.startswith("usb"))
+    assert "6 / 8 (75 %)" in usb and "8.0 mm" in usb              # successes 0..5: offsets 3, 9, 9, 9, 9, 9
     pr = report.paired(report.load_run(a), report.load_run(b))
     assert pr.counts["servo_success_rate"] == {"both": 0, "only_a": 6, "only_b": 2, "neither": 0,
                                                "p": report.mcnemar_p(6, 2)}

@@ -224,8 +224,8 @@ def insertion_rows(run: Run) -> list[list[str]]:
 
 
 def target_rows(run: Run) -> list[list[str]]:
-    """Per target: trials, successes under each rule (k / n, %), the in-loop classification and the
-    outcome counts."""
+    """Per target: trials, successes under each rule (k / n, %), the in-loop classification, the mean
+    offset of the paper-rule successes and the outcome counts."""
     rows = []
     for g, cells in run.summary["by_target"].items():
         recs = [r for r in run.records if r["target"] == g]
@@ -234,7 +234,9 @@ def target_rows(run: Run) -> list[list[str]]:
                  for k in RULE_TEXT]
         cls = cells["classification_accuracy"]
         cls_text = f"{cls['value'] * 100:.0f} % (n = {cls['n']})" if cls["n"] else "-"
-        rows.append([str(g), str(len(recs)), *rules, cls_text,
+        off = [v for v in (_float(r.get("offset_mm")) for r in recs if r["success"]) if _ok(v)]
+        off_text = f"{sum(off) / len(off):.1f} mm" if off else "-"
+        rows.append([str(g), str(len(recs)), *rules, cls_text, off_text,
                      ", ".join(f"{counts[o]} {o}" for o in OUTCOMES[1:] if counts[o])])
     return rows
 
@@ -246,7 +248,8 @@ def report_text(run: Run, markdown: bool = False) -> str:
     head = f"{run.path}: {len(run.records)} trials, {_seeds_text(run)}"
     parts = [f"**{head}**" if markdown else head,
              table(["metric", "neurojax (95 % CI)", "n", "paper (sim.)"], headline_rows(run), markdown),
-             table(["target", "trials", *(SHORT_RULE[k].format(r=r) for k in RULE_TEXT), "classification", "failures"],
+             table(["target", "trials", *(SHORT_RULE[k].format(r=r) for k in RULE_TEXT), "classification",
+                    "offset of the successes", "failures"],
                    target_rows(run), markdown),
              describe(run.provenance)]
     if run.derived_rules:

@@ -336,8 +336,8 @@ def _control(arm: Arm, state: ArmState, command, q, x, R, jacp, jacr, bias):
 
 
 def _vibration_stops_at_touch(s: ArmSpec) -> bool:
-    """With the insertion on and `insertion.vibrate` off, the camera's vibration forces stop at the first
-    substep whose FT reading is a contact: the approach's impact is then the descent's, not the chatter's."""
+    """With the insertion on and `insertion.vibrate` off, the camera's vibration forces stop after the first
+    substep whose FT reading is a contact: the rest of the contact step is not shaken."""
     return bool(s.insertion.enabled and not s.insertion.vibrate)
 
 

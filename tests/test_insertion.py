@@ -137,3 +137,8 @@ def test_mjx_compiles_the_holed_model():
     d = mjx.kinematics(arm.mjx_model, mjx.make_data(arm.mjx_model).replace(qpos=jnp.asarray(arm.home_q)))
     np.testing.assert_allclose(np.asarray(d.site_xpos[arm.spec.tip_site]),
                                A.forward_kinematics(arm, arm.home_q).tip_pos, atol=1e-5)
+    import jax                                # the step with the vibration stop at the first touch traces
+    native = A.make_arm(A.load_config(overrides=["insertion.enabled=true"]))
+    s = jax.tree.map(jnp.asarray, A.reset(native, np.random.default_rng(SEED)))
+    _, obs = jax.eval_shape(lambda st: A.step_mjx(arm, st, jnp.zeros(5, jnp.int32), jnp.zeros((10, 3))), s)
+    assert obs.tip_pos.shape == (3,) and obs.push_max.shape == ()

@@ -13,6 +13,7 @@ import argparse
 
 import numpy as np
 
+from neurojax.experiments.seeds import check_development_seeds
 from robot import arm as rarm
 from robot import controller as ctl
 from robot import insertion_phase as ip
@@ -45,8 +46,10 @@ def main() -> None:
     p.add_argument("--speed", type=float, default=0.005, help="descent speed, m/s (the servo's speed_z)")
     p.add_argument("--limit", type=float, default=10.0, help="N, the force limit to count pushes above")
     args = p.parse_args()
-    if not (0 <= args.seed and args.seed + args.landings <= 1_000_000):
-        raise SystemExit("--seed: development seeds only (0 <= seed, seed + landings <= 1,000,000)")
+    try:
+        check_development_seeds(range(args.seed, args.seed + args.landings), "--seed")
+    except ValueError as err:
+        raise SystemExit(f"benchmarks/impact_push.py {err}") from None
     print(f"{args.landings} landings at {args.speed * 1e3:g} mm/s, reset seeds {args.seed}..{args.seed + args.landings - 1}")
     for v in VARIANTS:
         push = landings(v, args.landings, args.seed, args.speed)

@@ -310,7 +310,7 @@ def step(arm: Arm, state: ArmState, actor_counts, key, t=0) -> tuple[ArmState, A
     return step_native(arm, state, np.asarray(actor_counts, np.int32), np.asarray(forces, float))
 
 
-def _actor_command(arm: Arm, state: ArmState, counts):
+def actor_command(arm: Arm, state: ArmState, counts):
     """The actor's command: (velocity f[3], advanced tip target f[3], counts buffer)."""
     s = arm.spec
     buf = ctl.push_counts(state.counts, counts)
@@ -318,7 +318,7 @@ def _actor_command(arm: Arm, state: ArmState, counts):
     return v, ctl.integrate_target(s.ctrl, state.x_des, v, s.control_dt, arm.board_centre), buf
 
 
-def _velocity_command(arm: Arm, state: ArmState, v):
+def velocity_command(arm: Arm, state: ArmState, v):
     """A direct tip velocity (m/s) as the command; the target may go down to the hole floors (insertion)."""
     s = arm.spec
     floor = dataclasses.replace(s.ctrl, target_z_min=-s.insertion.depth)
@@ -361,7 +361,7 @@ def _scratch(m: mujoco.MjModel) -> mujoco.MjData:
 
 def step_native(arm: Arm, state: ArmState, counts: np.ndarray, forces: np.ndarray) -> tuple[ArmState, ArmObs]:
     """C MuJoCo control step with explicit vibration forces f[n_sub, 3] (see `step`)."""
-    return _step_native(arm, state, lambda: _actor_command(arm, state, counts), forces)
+    return _step_native(arm, state, lambda: actor_command(arm, state, counts), forces)
 
 
 def step_native_velocity(arm: Arm, state: ArmState, v: np.ndarray, forces: np.ndarray) -> tuple[ArmState, ArmObs]:
@@ -370,7 +370,7 @@ def step_native_velocity(arm: Arm, state: ArmState, v: np.ndarray, forces: np.nd
     The insertion search's step: the target's z floor is the hole floor (`insertion.depth`), not
     `controller.target_z_min`; the spike window is left as it was.
     """
-    return _step_native(arm, state, lambda: _velocity_command(arm, state, np.asarray(v, float)), forces)
+    return _step_native(arm, state, lambda: velocity_command(arm, state, np.asarray(v, float)), forces)
 
 
 def _step_native(arm: Arm, state: ArmState, command, forces: np.ndarray) -> tuple[ArmState, ArmObs]:
@@ -426,6 +426,17 @@ def _step_native(arm: Arm, state: ArmState, command, forces: np.ndarray) -> tupl
 
 def step_mjx(arm: Arm, state: ArmState, counts: jax.Array, forces: jax.Array) -> tuple[ArmState, ArmObs]:
     """MJX control step, pure JAX (jit/vmap over `state`, `counts`, `forces`); see `step`."""
+    return step_mjx_command(arm, state, actor_command(arm, state, counts), forces)
+
+
+def step_mjx_velocity(arm: Arm, state: ArmState, v: jax.Array, forces: jax.Array) -> tuple[ArmState, ArmObs]:
+    """MJX control step driven by a tip velocity v f[3] (m/s, world): `step_native_velocity` on MJX."""
+    return step_mjx_command(arm, state, velocity_command(arm, state, v), forces)
+
+
+def step_mjx_command(arm: Arm, state: ArmState, command, forces: jax.Array) -> tuple[ArmState, ArmObs]:
+    """MJX control step of a command (v, x_des, counts buffer) from `actor_command` or `velocity_command`
+    (a trial that switches from the servo to the insertion search selects between the two)."""
     from mujoco import mjx
     s, m = arm.spec, arm.mjx_model
     if m is None:
@@ -439,7 +450,7 @@ def step_mjx(arm: Arm, state: ArmState, counts: jax.Array, forces: jax.Array) ->
     d = mjx.forward(m, d)
     x = d.site_xpos[s.tip_site]
     jacp, jacr = mjx.jac(m, d, x, s.tip_body)
-    ctrl, x_des, buf = _control(arm, state, _actor_command(arm, state, counts), d.qpos, x, d.site_xmat[s.tip_site],
+    ctrl, x_des, buf = _control(arm, state, command, d.qpos, x, d.site_xmat[s.tip_site],
                                 jacp.T, jacr.T, d.qfrc_bias)
     d = d.replace(ctrl=ctrl)
 

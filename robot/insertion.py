@@ -4,7 +4,7 @@ Paper "Insertion": on the real robot a force-torque actor searches a Gaussian of
 plug's impact point (70 % inserted within 30 s); the real board's sockets are idealized with 2 mm
 tolerances. Here the same search is a plain policy (no network): hold a bounded downward force and move
 the tip target through search points in xy until the tip is `insert_depth` below the board surface inside
-the target's hole. Host-side numpy (native backend). Geometry and policy numbers: `[insertion]` of
+the target's hole. The search runs as host numpy (native backend) or inside a jitted MJX step. Geometry and policy numbers: `[insertion]` of
 configs/robot.toml, docs/robot.md "Insertion".
 """
 from __future__ import annotations
@@ -12,6 +12,8 @@ from __future__ import annotations
 import dataclasses
 from typing import NamedTuple
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from neurojax.engine.config import choices, rng
@@ -109,31 +111,51 @@ def slab_boxes(holes: np.ndarray, centre, half: float) -> list[tuple[float, floa
 
 
 # ------------------------------------------------------------------------------------- search
+# The search runs on either backend: host numpy (float64, native) or jax (traced inside the MJX step); each
+# function computes with the array module of its inputs.
+def _xp(*a):
+    return jnp if any(isinstance(x, jax.Array) for x in a) else np
+
+
 class SearchState(NamedTuple):
     """One insertion search: where it started and the xy points it visits (world m)."""
-    centre: np.ndarray   # f64[2] impact point (tip xy at the first contact)
-    points: np.ndarray   # f64[K, 2] search points, visited in order
+    centre: np.ndarray   # f[2] impact point (tip xy at the first contact)
+    points: np.ndarray   # f[K, 2] search points, visited in order
     period: float        # s spent per point
 
 
-def search_init(cfg: InsertionConfig, impact_xy, rng_: np.random.Generator) -> SearchState:
+def search_init(cfg: InsertionConfig, impact_xy, rng_) -> SearchState:
     """The search points around the impact point: the point itself, then gaussian samples (std `sigma`)
-    each held `dwell` s, or an Archimedean spiral (`spiral_pitch` per turn) at `spiral_step` spacing."""
-    c = np.asarray(impact_xy, float)[:2]
+    each held `dwell` s, or an Archimedean spiral (`spiral_pitch` per turn) at `spiral_step` spacing.
+
+    rng_: a numpy Generator (host arrays) or a jax PRNG key (jax arrays, traceable).
+    """
     n = cfg.n_points
     if cfg.search == "gaussian":
-        pts = c + cfg.sigma * rng_.standard_normal((n, 2))
-        pts[0] = c
-        return SearchState(c, pts, cfg.dwell)
+        if isinstance(rng_, np.random.Generator):
+            c = np.asarray(impact_xy, float)[:2]
+            pts = c + cfg.sigma * rng_.standard_normal((n, 2))
+            pts[0] = c
+        else:
+            c = jnp.asarray(impact_xy)[:2]
+            pts = (c + cfg.sigma * jax.random.normal(rng_, (n, 2), c.dtype)).at[0].set(c)
+        return SearchState(c, pts, search_period(cfg))
+    xp = np if isinstance(rng_, np.random.Generator) else jnp
+    c = xp.asarray(impact_xy)[:2] if xp is jnp else np.asarray(impact_xy, float)[:2]
     # arc length of r = b theta (b = pitch / 2 pi) is ~ b theta^2 / 2: equal arc steps at theta_k = sqrt(2 s k / b)
     b = cfg.spiral_pitch / (2 * np.pi)
     th = np.sqrt(2 * cfg.spiral_step * np.arange(n) / b)
-    pts = c + (b * th)[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
-    return SearchState(c, pts, cfg.spiral_step / max(cfg.speed_xy, 1e-9))
+    pts = c + xp.asarray((b * th)[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1), c.dtype)
+    return SearchState(c, pts, search_period(cfg))
 
 
-def search_action(cfg: InsertionConfig, s: SearchState, tip, push: float, x_des, t: float, dt: float) -> np.ndarray:
-    """Tip velocity command (m/s, world f64[3]) of the search at time t (s since the first contact), control period dt.
+def search_period(cfg: InsertionConfig) -> float:
+    """Seconds per search point: `dwell` for the gaussian, the time to cover `spiral_step` for the spiral."""
+    return cfg.dwell if cfg.search == "gaussian" else cfg.spiral_step / max(cfg.speed_xy, 1e-9)
+
+
+def search_action(cfg: InsertionConfig, s: SearchState, tip, push, x_des, t, dt: float):
+    """Tip velocity command (m/s, world f[3]) of the search at time t (s since the first contact), control period dt.
 
     push: the step's largest downward FT force (N, `ArmObs.push_max`: the peak, not the last reading,
     since sliding contact makes the force jump within a step).
@@ -141,40 +163,42 @@ def search_action(cfg: InsertionConfig, s: SearchState, tip, push: float, x_des,
     `speed_z`. xy: the target moves toward the current search point at up to `speed_xy` (never past
     it in one step). Then the `reflexes`.
     """
-    push = float(push)
-    vz = -np.clip(cfg.force_gain * (cfg.target_force - push), -cfg.speed_z, cfg.speed_z)
-    k = min(int(t / s.period), len(s.points) - 1)
-    d = s.points[k] - np.asarray(x_des, float)[:2]
-    dist = float(np.hypot(*d))
-    step = min(cfg.speed_xy, dist / dt) if dist > 0 else 0.0
-    vxy = d / dist * step if dist > 0 else np.zeros(2)
-    return reflexes(cfg, np.array([vxy[0], vxy[1], vz]), tip, push, x_des, dt)
+    xp = _xp(s.points, tip, push, x_des, t)
+    vz = -xp.clip(cfg.force_gain * (cfg.target_force - push), -cfg.speed_z, cfg.speed_z)
+    k = xp.minimum(xp.floor(xp.asarray(t) / s.period).astype(xp.int32), len(s.points) - 1)
+    d = s.points[k] - xp.asarray(x_des)[:2]
+    dist = xp.hypot(d[0], d[1])
+    far = dist > 0
+    safe = xp.where(far, dist, 1.0)
+    vxy = xp.where(far, d / safe * xp.minimum(cfg.speed_xy, dist / dt), 0.0)
+    return reflexes(cfg, xp.stack([vxy[0], vxy[1], xp.asarray(vz, vxy.dtype)]), tip, push, x_des, dt)
 
 
-def reflexes(cfg: InsertionConfig, v, tip, push: float, x_des, dt: float) -> np.ndarray:
-    """The reflexes every insertion policy runs under, on its tip velocity v (m/s, f64[3]).
+def reflexes(cfg: InsertionConfig, v, tip, push, x_des, dt: float):
+    """The reflexes every insertion policy runs under, on its tip velocity v (m/s, f[3]).
 
     The target's xy stays within `max_lead` of the tip's; once the tip is `engage_depth` below the
     surface (entering a hole) xy holds and, while the push is under `target_force`, the target descends
     at `speed_z`; once the push exceeds `max_force` the target rises at least to the tip's height.
     """
-    v = np.array(v, float)
-    tip_z = float(np.asarray(tip)[2])
+    xp = _xp(v, tip, push, x_des)
+    v = xp.asarray(v) if xp is jnp else np.array(v, float)
+    tip, x_des = xp.asarray(tip), xp.asarray(x_des)
+    vxy, vz = v[:2], v[2]
     if cfg.max_lead > 0:
-        lead = np.asarray(x_des, float)[:2] + v[:2] * dt - np.asarray(tip, float)[:2]
-        d = float(np.hypot(*lead))
-        if d > cfg.max_lead:
-            v[:2] -= lead * (1 - cfg.max_lead / d) / dt
-    if tip_z < -cfg.engage_depth:
-        v[:2] = 0.0
-        if float(push) < cfg.target_force:
-            v[2] = min(v[2], -cfg.speed_z)
-    if float(push) > cfg.max_force:
-        v[2] = max(cfg.speed_z, (tip_z - float(np.asarray(x_des)[2])) / dt)
-    return v
+        lead = x_des[:2] + vxy * dt - tip[:2]
+        d = xp.hypot(lead[0], lead[1])
+        over = d > cfg.max_lead
+        vxy = vxy - xp.where(over, lead * (1 - cfg.max_lead / xp.where(over, d, 1.0)) / dt, 0.0)
+    deep = tip[2] < -cfg.engage_depth
+    vxy = xp.where(deep, 0.0, vxy)
+    vz = xp.where(deep & (push < cfg.target_force), xp.minimum(vz, -cfg.speed_z), vz)
+    vz = xp.where(push > cfg.max_force, xp.maximum(cfg.speed_z, (tip[2] - x_des[2]) / dt), vz)
+    return xp.stack([vxy[0], vxy[1], xp.asarray(vz, vxy.dtype)])
 
 
-def inserted(cfg: InsertionConfig, hole, tip) -> bool:
+def inserted(cfg: InsertionConfig, hole, tip):
     """Whether the tip is `insert_depth` below the board surface inside `hole` (cx, cy, sx, sy)."""
-    h, p = np.asarray(hole, float), np.asarray(tip, float)
-    return bool(p[2] < -cfg.insert_depth and (np.abs(p[:2] - h[:2]) <= h[2:] / 2).all())
+    xp = _xp(hole, tip)
+    h, p = xp.asarray(hole), xp.asarray(tip)
+    return (p[2] < -cfg.insert_depth) & (xp.abs(p[:2] - h[:2]) <= h[2:] / 2).all()

@@ -142,3 +142,92 @@ def test_mjx_compiles_the_holed_model():
     s = jax.tree.map(jnp.asarray, A.reset(native, np.random.default_rng(SEED)))
     _, obs = jax.eval_shape(lambda st: A.step_mjx(arm, st, jnp.zeros(5, jnp.int32), jnp.zeros((10, 3))), s)
     assert obs.tip_pos.shape == (3,) and obs.push_max.shape == ()
+
+
+def test_search_computes_the_same_in_jax_as_in_numpy():
+    """The search policy and reflexes run on host numpy (native) and traced in JAX (the MJX step) alike."""
+    import jax
+    import jax.numpy as jnp
+    c = ins.InsertionConfig(enabled=True)
+    r = np.random.default_rng(SEED)
+    search = ins.search_init(c, [0.01, -0.02, 0.0], r)
+    hole = np.array([0.01, -0.02, 0.0178, 0.0157])
+    f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
+    act = jax.jit(lambda s, tip, push, x, t: ins.search_action(c, s, tip, push, x, t, 0.02))
+    for _ in range(40):
+        tip = [0.01, -0.02, 0.0] + r.normal(0, [0.004, 0.004, 0.002])
+        x_des = tip + r.normal(0, 0.002, 3)
+        push, t = r.uniform(0, 14), r.uniform(0, 70)
+        want = ins.search_action(c, search, tip, push, x_des, t, 0.02)
+        got = act(jax.tree.map(f32, search._replace(period=np.float32(search.period))), f32(tip), f32(push), f32(x_des), f32(t))
+        np.testing.assert_allclose(np.asarray(got), want, rtol=1e-4, atol=1e-6)
+        assert bool(ins.inserted(c, f32(hole), f32(tip))) == bool(ins.inserted(c, hole, tip))
+    pts = ins.search_init(c, f32([0.01, -0.02]), jax.random.PRNGKey(0)).points
+    assert pts.shape == search.points.shape and np.allclose(pts[0], [0.01, -0.02])
+    assert 0.5 * c.sigma < float(jnp.std(pts[1:] - pts[0])) < 2 * c.sigma
+
+
+def test_insertion_result_from_an_mjx_log(arm):
+    """`insertion_from_log` reads an MJX log's insertion phase by the native loop's rules."""
+    from types import SimpleNamespace
+    from neurojax.experiments import closed_loop as trial
+    T, c, n = 20, 5, 6                                   # contact at step 5, search steps 6..11
+    hole = np.array(arm.spec.holes[ETH])
+    tip = np.tile([*(hole[:2] + [0.03, 0.0]), 0.0], (1, T, 1))
+    tip[0, c + n, :] = [*hole[:2], -0.006]               # the last search step ends in the hole
+    push = np.zeros((1, T), np.float32)
+    push[0, [c, c + 1, c + 2, c + 4]] = [6.0, 8.0, 3.0, 4.5]
+    contact, search = np.zeros((1, T), bool), np.zeros((1, T), bool)
+    contact[0, c], search[0, c + 1:c + 1 + n] = True, True
+    log = trial.StepLog(np.zeros((1, T, 1), np.uint8), tip, contact, np.full((1, T), -1), np.zeros((1, T), bool),
+                        np.arange(T)[None] <= c, push, search)
+    env = SimpleNamespace(arm=arm)
+    r = trial.insertion_from_log(env, log, 0, "ethernet")
+    assert r.inserted and r.time_s == pytest.approx(n * arm.spec.control_dt) and not r.bad
+    assert r.impact_force_n == 8.0 and r.peak_force_n == 4.5 and len(r.tip) == n
+    tip[0, c + n, 2] = -0.004                            # not deep enough: not inserted
+    assert not trial.insertion_from_log(env, log, 0, "ethernet").inserted
+    assert trial.insertion_from_log(env, log._replace(contact=np.zeros((1, T), bool)), 0, "ethernet") is None
+
+
+def test_mjx_trials_search_inside_the_step():
+    """`--insertion` on MJX builds an Env whose step runs the search (no compile here: the build and its errors)."""
+    from neurojax.experiments import trials as cmd
+    from neurojax.experiments.env import make_env
+    cfg = cmd.TrialsConfig(backend="mjx", rig="cpu", time_limit_s=1.0, insertion_s=30.0,
+                           overrides=cmd.Overrides.route(['insertion.policy="spiking"']))
+    env = cmd.build_env(cfg)[0]
+    assert env.arm.spec.insertion.enabled and env.search_steps == 1500 and env.actor_cfg is not None
+    with pytest.raises(ValueError, match="insertion.enabled"):
+        make_env(A.make_arm(A.load_config(overrides=['backend="mjx"'])), env.pipe, env.rig, 1.0, 30.0)
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("policy", ["classical", "spiking"])
+def test_mjx_step_searches_from_a_landing_and_inserts(policy):
+    """From a native landing 2 mm off the Ethernet hole, the MJX closed-loop step runs the search (the classical
+    spiral, or the fixed-point spiking actor) until the plug is in: the trial then ends."""
+    import jax
+    import jax.numpy as jnp
+    from neurojax.experiments import closed_loop as trial
+    from neurojax.experiments import env as E
+    from neurojax.experiments import trials as cmd
+    cfg = cmd.TrialsConfig(backend="mjx", rig="cpu", time_limit_s=0.1, insertion_s=6.0,
+                           overrides=cmd.Overrides.route(['insertion.search="spiral"', f'insertion.policy="{policy}"']))
+    env = cmd.build_env(cfg)[0]
+    native = A.make_arm(A.load_config(overrides=["insertion.enabled=true", 'insertion.search="spiral"']))
+    hole = np.array(native.spec.holes[ETH])
+    s, o = I.descend_to_contact(native, A.reset(native, np.random.default_rng(SEED)), hole[:2] + [0.002, 0.0],
+                                0.005, 3000, _still)
+    st = E.reset(env, jax.random.PRNGKey(5), jnp.asarray(env.pipe.user_input("ethernet")))
+    f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
+    pts = ins.search_init(env.arm.spec.insertion, f32(o.tip_pos), jax.random.PRNGKey(0)).points
+    st = st._replace(arm=jax.tree.map(lambda a, b: jnp.asarray(a, jnp.asarray(b).dtype), s, st.arm), contact=jnp.asarray(True),
+                     out=st.out._replace(tip=f32(o.tip_pos), push=f32(o.push_max)),
+                     search=E.Search(jnp.asarray(True), st.t, f32(o.tip_pos)[:2], pts))
+    end, out = jax.jit(lambda st: trial.rollout(env, st, env.search_steps + 5))(st)
+    n = int(np.asarray(out.search).sum())
+    tips = np.asarray(out.tip)
+    assert bool(end.done) and not np.asarray(out.bad).any() and not np.asarray(out.active).any()
+    assert 0 < n < env.search_steps and np.asarray(out.search)[:n].all()          # stopped early: inserted
+    assert ins.inserted(env.arm.spec.insertion, hole, tips[n - 1])

@@ -216,8 +216,8 @@ def test_insertion_phase_adds_its_fields_and_keeps_the_servo_record():
     s = cmd.summarize(records)
     assert s["insertion_success_rate"]["value"] == 0.0 and s["insertion_success_rate"]["n"] == 2
     assert "insertion_success_rate_servo" in s and "insertion_success_rate" in cmd.format_table(s)
-    with pytest.raises(ValueError, match="native"):
-        cmd.build_env(dataclasses.replace(_args(0.2, []), backend="mjx", insertion_s=1.0))
+    on_mjx = cmd.build_env(dataclasses.replace(_args(0.2, []), backend="mjx", insertion_s=1.0))[0]
+    assert on_mjx.search_steps == 50 and on_mjx.arm.spec.insertion.enabled   # the search inside the MJX step
 
 
 def test_without_insertion_records_have_no_insertion_fields(env):

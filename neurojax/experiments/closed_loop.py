@@ -35,7 +35,9 @@ class StepLog(NamedTuple):
     contact: np.ndarray  # bool[B, T]
     socket: np.ndarray   # int32[B, T] socket under the plug at contact, else -1
     bad: np.ndarray      # bool[B, T]
-    active: np.ndarray   # bool[B, T] the trial was still running at this step
+    active: np.ndarray   # bool[B, T] the trial was still running at this step (servo phase)
+    push: np.ndarray | None = None    # f32[B, T] N, the step's largest downward FT push
+    search: np.ndarray | None = None  # bool[B, T] the step was an insertion search step (MJX insertion phase)
 
 
 # ------------------------------------------------------------------------------ native backend
@@ -45,7 +47,8 @@ def _stack(trees):
 
 def _empty_log(B: int, T: int, nbytes: int) -> StepLog:
     return StepLog(np.zeros((B, T, nbytes), np.uint8), np.full((B, T, 3), np.nan), np.zeros((B, T), bool),
-                   np.full((B, T), -1, np.int32), np.zeros((B, T), bool), np.zeros((B, T), bool))
+                   np.full((B, T), -1, np.int32), np.zeros((B, T), bool), np.zeros((B, T), bool),
+                   np.zeros((B, T), np.float32), np.zeros((B, T), bool))
 
 
 @jax.jit
@@ -119,7 +122,7 @@ def run_native(env: Env, seeds, targets, perturb: Callable | None = None, on_end
             log.packed[i, t] = packed[i]
             log.tip[i, t] = o.tip_pos
             log.contact[i, t], log.socket[i, t], log.bad[i, t] = bool(o.contact), int(o.socket), bool(o.bad)
-            log.active[i, t] = True
+            log.active[i, t], log.push[i, t] = True, float(o.push_max)
             if o.contact or o.bad:
                 done[i] = True
                 if on_end is not None:
@@ -160,6 +163,25 @@ def spiking_actor(cfg) -> Callable | None:
         return None
     from neurojax.paper import insertion_actor
     return partial(insertion_actor.policy, insertion_actor.load_actor(cfg.actor_weights or None))
+
+
+def insertion_from_log(env: Env, log: StepLog, i: int, target: str):
+    """Trial i's `insertion_phase.InsertionResult` from an MJX log with the insertion phase (`Env.search_steps`),
+    by the native loop's rules; None without a contact (or with bad physics at it)."""
+    from robot import insertion as ins
+    from robot.insertion_phase import InsertionResult
+    hit = np.flatnonzero(log.contact[i])
+    if not hit.size or log.bad[i, hit[0]]:
+        return None
+    c, cfg, dt = int(hit[0]), env.arm.spec.insertion, env.arm.spec.control_dt
+    k = np.flatnonzero(log.search[i])          # the search steps, c + 1 .. c + n
+    n = len(k)
+    tips, push = log.tip[i, c + 1:c + 1 + n].astype(float), log.push[i, c + 1:c + 1 + n].astype(float)
+    bad = bool(log.bad[i, c + 1:c + 1 + n].any())
+    last = log.tip[i, c + n] if n else log.tip[i, c]
+    done = not bad and bool(ins.inserted(cfg, np.asarray(env.arm.spec.holes[socketboard.SOCKETS.index(target)]), last))
+    return InsertionResult(done, n * dt if done else float("nan"), float(push[1:].max()) if n > 1 else 0.0,
+                           max(float(log.push[i, c]), float(push[0]) if n else 0.0), bad, tips, push)
 
 
 def insertion_record(results: list, i: int) -> dict:
@@ -221,11 +243,12 @@ def _segments(start, advance, total: int, segment: int, n: int, lead: int,
 
 def _log(out: list, total: int) -> StepLog:
     """The StepLog [n, total, ...] of a run's stacked outs (trials that ended early pad the rest)."""
-    packed, tip, contact, sock, bad, active = out
+    packed, tip, contact, sock, bad, active, push, search = out
     n, k = packed.shape[:2]
     log = _empty_log(n, total, packed.shape[2])
     log.packed[:, :k], log.tip[:, :k], log.contact[:, :k] = packed, tip, contact
     log.socket[:, :k], log.bad[:, :k], log.active[:, :k] = sock, bad, active
+    log.push[:, :k], log.search[:, :k] = push, search
     return log
 
 
@@ -246,7 +269,7 @@ def run_mjx(env: Env, seeds, targets, steps: int | None = None, segment: int = S
     """
     if env.arm.spec.backend != "mjx":
         raise ValueError("run_mjx needs an Arm built with backend = \"mjx\"")
-    total = steps or env.steps
+    total = (steps or env.steps) + env.search_steps
     (keys, user), n = _inputs(env, seeds, targets)
     out = _segments(lambda: _reset_trials_jit(env, keys, user), lambda s, k: _rollout_trials_jit(env, s, k),
                     total, segment, n, 0, progress)
@@ -273,7 +296,7 @@ def run_points(envs: Sequence[Env], seeds, targets, steps: int | None = None, se
     env0 = envs[0]
     if env0.arm.spec.backend != "mjx":
         raise ValueError("run_points needs Arms built with backend = \"mjx\"")
-    total = steps or env0.steps
+    total = (steps or env0.steps) + env0.search_steps
     stacked = stack_envs(envs)
     (keys, user), n = _inputs(env0, seeds, targets)
     out = _segments(lambda: _reset_points_jit(stacked, keys, user),

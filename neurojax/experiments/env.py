@@ -16,7 +16,11 @@ in the MuJoCo Playground style; `state.out` holds what the step recorded. One st
      contact and socket feed step k + 1.
 Reset takes one settle step with zero actor output, so the first bin has real camera motion. A
 trial ends at the first contact (EB2 CoS), when its physics goes bad, or at the time limit; a
-finished trial freezes. The native backend (`closed_loop.run_native`) runs the same `think` with C
+finished trial freezes. With an insertion phase (`make_env(..., insertion_s=...)`, the socket holes
+on) the first contact instead starts the insertion search inside the same step function: the
+pipeline freezes, and the arm follows the search policy of `insertion.policy` (the classical search
+or the fixed-point spiking actor, under `insertion.reflexes`) until the plug is in the target's hole,
+`insertion_s` have passed, or the physics goes bad (docs/robot.md "Insertion"). The native backend (`closed_loop.run_native`) runs the same `think` with C
 MuJoCo physics on the host.
 """
 from __future__ import annotations
@@ -34,9 +38,10 @@ from neurojax.engine.network import pack_spikes
 from neurojax.paper.wiring import Pipeline
 from robot import arm as rarm
 from robot import camera, dvs, event_camera, socketboard
+from robot import insertion as ins
 
 
-@pytree.dataclass(data=("arm", "pipe", "board", "cam", "dvs_params", "home_cam"))
+@pytree.dataclass(data=("arm", "pipe", "board", "cam", "dvs_params", "home_cam", "actor"))
 @dataclasses.dataclass(frozen=True, eq=False)
 class Env:
     """Everything a closed-loop trial needs (host-built by `make_env`)."""
@@ -53,6 +58,9 @@ class Env:
     labels: np.ndarray           # int[80, 80] socket (quadrant) of each field pixel at home
     home_cam: tuple              # camera pose (pos, rot) at the nominal home
     kernel: str                  # DVS bin implementation, resolved from camera.kernel (robot/event_camera.py)
+    search_steps: int = 0        # control steps of the insertion search after the first contact (0: none)
+    actor: object = None         # the spiking insertion actor's (network, decoder w, decoder b), else None
+    actor_cfg: object = None     # its ActorConfig (insertion.policy = "spiking")
 
 
 class StepOut(NamedTuple):
@@ -62,7 +70,17 @@ class StepOut(NamedTuple):
     contact: jax.Array   # bool
     socket: jax.Array    # int32 socket under the plug at contact, else -1
     bad: jax.Array       # bool
-    active: jax.Array    # bool, the trial was still running at this step
+    active: jax.Array    # bool, the trial was still running at this step (the servo phase)
+    push: jax.Array      # f32 N, the step's largest downward FT push (`ArmObs.push_max`)
+    search: jax.Array    # bool, the step was an insertion search step
+
+
+class Search(NamedTuple):
+    """The insertion phase of one trial (its points unused without one)."""
+    on: jax.Array        # bool, the search is running
+    t0: jax.Array        # int32 control step of the first contact
+    centre: jax.Array    # f[2] impact point (m, world)
+    points: jax.Array    # f[K, 2] the classical search's points
 
 
 class EnvState(NamedTuple):
@@ -78,10 +96,13 @@ class EnvState(NamedTuple):
     user: jax.Array      # bool[n_classes] one-hot target
     t: jax.Array         # int32 control steps done
     out: StepOut         # what the last step recorded
+    search: Search
 
 
-def make_env(arm: rarm.Arm, pipe: Pipeline, rig: camera.RigConfig, time_limit_s: float) -> Env:
-    """Build an `Env` (host side). Raises ValueError on a bad time limit or sub-sample count."""
+def make_env(arm: rarm.Arm, pipe: Pipeline, rig: camera.RigConfig, time_limit_s: float,
+             insertion_s: float | None = None) -> Env:
+    """Build an `Env` (host side); `insertion_s`: search after the first contact for up to this long (s).
+    Raises ValueError on a bad time limit or sub-sample count, or an insertion without the socket holes."""
     from neurojax.experiments.home_pose import socket_labels
     n_phys, n_sub = arm.spec.n_substeps, rig.dvs.n_sub
     if tuple(pipe.classes) != socketboard.SOCKETS:
@@ -90,6 +111,9 @@ def make_env(arm: rarm.Arm, pipe: Pipeline, rig: camera.RigConfig, time_limit_s:
         raise ValueError(f"dvs.n_sub = {n_sub} exceeds the arm's {n_phys} physics substeps per control step")
     if not time_limit_s > 0:
         raise ValueError(f"time limit must be > 0 s, got {time_limit_s}")
+    if insertion_s is not None and not (arm.spec.insertion.enabled and insertion_s > 0):
+        raise ValueError(f"an insertion phase needs insertion.enabled = true and a time > 0 s, got "
+                         f"enabled = {arm.spec.insertion.enabled}, {insertion_s} s")
     if abs(rig.dvs.bin_ms * 1e-3 - arm.spec.control_dt) > 1e-9:
         raise ValueError(f"dvs.bin_ms = {rig.dvs.bin_ms} must equal the control step {arm.spec.control_dt * 1e3} ms")
     # sub-sample j sits at the end of equal parts of the bin: physics substep round((j+1) n_phys / n_sub) - 1
@@ -103,7 +127,19 @@ def make_env(arm: rarm.Arm, pipe: Pipeline, rig: camera.RigConfig, time_limit_s:
                int(math.ceil(time_limit_s / arm.spec.control_dt - 1e-9)), pops, sizes,
                socket_labels(rig, tuple(pipe.cfg.input.shape)),
                (np.asarray(home.cam_pos), np.asarray(home.cam_mat)),
-               event_camera.resolve_kernel(rig.camera.kernel))
+               event_camera.resolve_kernel(rig.camera.kernel),
+               int(round(insertion_s / arm.spec.control_dt)) if insertion_s else 0,
+               *(_spiking_actor(arm.spec.insertion) if insertion_s else (None, None)))
+
+
+def _spiking_actor(cfg) -> tuple:
+    """The deployed spiking insertion actor of `insertion.actor_weights` as ((network, decoder w, decoder b),
+    ActorConfig), or (None, None) for the classical search."""
+    if cfg.policy != "spiking":
+        return None, None
+    from neurojax.paper import insertion_actor
+    a = insertion_actor.load_actor(cfg.actor_weights or None)
+    return (a.net, jnp.asarray(a.weights.dec_w), jnp.asarray(a.weights.dec_b)), a.weights.model
 
 
 def servo_point(arm: rarm.Arm, rig: camera.RigConfig, shape=(80, 80)) -> tuple[float, float]:
@@ -182,7 +218,13 @@ def think(env: Env, net_state, dvs_state, key, k_tremor, t, cam_pos, cam_mat, us
 def _no_out(env: Env) -> StepOut:
     nbytes = (sum(env.sizes) + 7) // 8
     return StepOut(jnp.zeros(nbytes, jnp.uint8), jnp.full(3, jnp.nan, jnp.float32), jnp.zeros((), bool),
-                   jnp.full((), -1, jnp.int32), jnp.zeros((), bool), jnp.zeros((), bool))
+                   jnp.full((), -1, jnp.int32), jnp.zeros((), bool), jnp.zeros((), bool),
+                   jnp.zeros((), jnp.float32), jnp.zeros((), bool))
+
+
+def _no_search(env: Env) -> Search:
+    k = env.arm.spec.insertion.n_points if env.search_steps else 1
+    return Search(jnp.zeros((), bool), jnp.zeros((), jnp.int32), jnp.zeros(2, jnp.float32), jnp.zeros((k, 2), jnp.float32))
 
 
 def reset(env: Env, key, user) -> EnvState:
@@ -195,21 +237,65 @@ def reset(env: Env, key, user) -> EnvState:
     out = _no_out(env)
     out = out._replace(tip=jnp.asarray(o.tip_pos, out.tip.dtype))
     return EnvState(s, o.cam_pos, o.cam_mat, o.contact, env.pipe.net.state, sensor, o.bad,
-                    jnp.stack([k_bins, k_vib, k_trem]), user, jnp.zeros((), jnp.int32), out)
+                    jnp.stack([k_bins, k_vib, k_trem]), user, jnp.zeros((), jnp.int32), out, _no_search(env))
 
 
 def step(env: Env, state: EnvState) -> EnvState:
     """One control step of one trial (pure; MJX physics). A finished trial keeps its state."""
     k_bins, k_vib, k_trem = state.keys
     t = state.t + 1
+    sr = state.search
     ns, sens, actor, packed = think(env, state.net, state.sensor, jax.random.fold_in(k_bins, t), k_trem,
                                     t.astype(jnp.float32), state.cam_pos, state.cam_mat, state.user,
-                                    state.contact, state.done)
-    s2, o = rarm.step_mjx(env.arm, state.arm, actor, vibration(env, k_vib, t))
-    keep = lambda a, b: jax.tree.map(lambda x, y: jnp.where(state.done, x, y), a, b)  # noqa: E731
-    active = ~state.done
-    out = StepOut(packed, o.tip_pos, o.contact & active, jnp.where(active, o.socket, -1), o.bad & active, active)
+                                    state.contact, state.done | sr.on)
+    arm, forces = env.arm, vibration(env, k_vib, t)
+    command = rarm.actor_command(arm, state.arm, actor)
+    searching = jnp.zeros((), bool)
+    if env.search_steps:
+        # the search's step k = t - t0 - 1 starts from the previous step's tip and push (the native loop's order)
+        cfg = arm.spec.insertion
+        hole = jnp.asarray(arm.spec.holes)[jnp.argmax(state.user)]
+        k = t - sr.t0 - 1
+        finish = sr.on & (ins.inserted(cfg, hole, state.out.tip) | (k >= env.search_steps))
+        searching = sr.on & ~finish
+        v = search_velocity(env, state, k)
+        command = jax.tree.map(lambda a, b: jnp.where(searching, a, b),
+                               rarm.velocity_command(arm, state.arm, v), command)
+        forces = jnp.where(searching & (not cfg.vibrate), 0.0, forces)
+        over = state.done | finish
+    else:
+        over = state.done
+    s2, o = rarm.step_mjx_command(arm, state.arm, command, forces)
+    keep = lambda a, b: jax.tree.map(lambda x, y: jnp.where(over, x, y), a, b)  # noqa: E731
+    servo = ~over & ~sr.on
+    first = o.contact & servo
+    out = StepOut(packed, o.tip_pos, first, jnp.where(first, o.socket, -1), o.bad & ~over, servo,
+                  jnp.asarray(o.push_max, jnp.float32), searching)
+    search = sr
+    if env.search_steps:
+        start = first & ~o.bad
+        pts = ins.search_init(env.arm.spec.insertion, o.tip_pos[:2], jax.random.fold_in(k_bins, 0)).points
+        search = Search(searching & ~o.bad | start, jnp.where(start, t, sr.t0),
+                        jnp.where(start, o.tip_pos[:2], sr.centre), jnp.where(start, pts, sr.points))
+        ended = (sr.on & ~search.on) | (o.bad & ~over)
+        timeout = servo & ~search.on & (t >= env.steps)
+        done = over | ended | timeout
+    else:
+        done = over | o.contact | o.bad
     return state._replace(arm=keep(state.arm, s2), cam_pos=keep(state.cam_pos, o.cam_pos),
                           cam_mat=keep(state.cam_mat, o.cam_mat),
-                          contact=jnp.where(state.done, state.contact, o.contact), net=ns, sensor=sens,
-                          done=state.done | o.contact | o.bad, t=t, out=out)
+                          contact=jnp.where(over, state.contact, o.contact), net=ns, sensor=sens,
+                          done=done, t=t, out=out, search=search)
+
+
+def search_velocity(env: Env, state: EnvState, k):
+    """The insertion policy's tip velocity (m/s) at search step k from the previous step's tip and push."""
+    cfg, dt = env.arm.spec.insertion, env.arm.spec.control_dt
+    sr, tip, push, x_des = state.search, state.out.tip, state.out.push, state.arm.x_des
+    if env.actor is None:
+        s = ins.SearchState(sr.centre, sr.points, ins.search_period(cfg))
+        return ins.search_action(cfg, s, tip, push, x_des, k.astype(jnp.float32) * dt, dt)
+    from neurojax.paper import insertion_actor
+    dxy = (x_des[:2] - sr.centre) * 1e3
+    v = insertion_actor.velocity(env.actor_cfg, *env.actor, dxy, push, jnp.argmax(state.user))
+    return ins.reflexes(cfg, v.astype(tip.dtype), tip, push, x_des, dt)

@@ -42,7 +42,7 @@ class TrialsConfig:
     pipeline_config: Path | None = None
     robot_config: Path | None = None
     overrides: Overrides = Overrides()
-    insertion_s: float | None = None   # search after the first contact for up to this long (native; holes on)
+    insertion_s: float | None = None   # search after the first contact for up to this long (s; holes on)
 
 
 def pick_backend(name: str) -> str:
@@ -65,8 +65,6 @@ def build_env(cfg: TrialsConfig):
     from robot import arm as rarm
 
     backend = pick_backend(cfg.backend)
-    if cfg.insertion_s is not None and backend != "native":
-        raise ValueError(f"--insertion runs on the native backend only, got backend {backend!r}")
     robot_set = (*cfg.overrides.robot, "insertion.enabled=true") if cfg.insertion_s is not None else cfg.overrides.robot
     rig_name = pick_rig(cfg.rig, backend)
     rig = load_rig(RIGS[rig_name], cfg.overrides.rig)
@@ -78,7 +76,8 @@ def build_env(cfg: TrialsConfig):
         pcfg = dataclasses.replace(pcfg, actor=dataclasses.replace(pcfg.actor, z_centre=(round(r, 2), round(c, 2))))
     if cfg.numerics:
         pcfg = dataclasses.replace(pcfg, run=dataclasses.replace(pcfg.run, numerics=cfg.numerics))
-    env = make_env(arm, build_pipeline(pcfg), rig, cfg.time_limit_s)
+    env = make_env(arm, build_pipeline(pcfg), rig, cfg.time_limit_s,
+                   cfg.insertion_s if backend == "mjx" else None)
     return env, {"backend": backend, "rig": rig_name, "pipeline_set": list(cfg.overrides.pipeline),
                   "robot_set": list(cfg.overrides.robot), "rig_set": list(cfg.overrides.rig),
                   "z_centre": list(pcfg.actor.z_centre), "vibration": vibration_label(arm.spec.ctrl, rig.tremor)}
@@ -108,14 +107,15 @@ def chunk_runner(env, energy=None, perturb=None, insertion_s: float | None = Non
     """run_chunk for `sweeps.store.run_sweep`: a list of items -> one record per item (one batch).
 
     With `insertion_s` each trial goes on after its first contact with the insertion search
-    (`closed_loop.run_native_insertion`) and its record gains the insertion fields.
+    (native: `closed_loop.run_native_insertion`; MJX: inside the step, `env.search_steps`) and its
+    record gains the insertion fields.
     """
     from neurojax.experiments import closed_loop as trial
 
     def run_chunk(items):
         seeds, targets = [it["seed"] for it in items], [it["target"] for it in items]
         kw = {"perturb": perturb} if perturb is not None else {}
-        if insertion_s is not None:
+        if insertion_s is not None and env.arm.spec.backend == "native":
             log, ins = trial.run_native_insertion(env, seeds, targets, insertion_s, **kw)
             with ThreadPoolExecutor(max(1, min(len(targets), os.cpu_count() or 1))) as pool:
                 return list(pool.map(lambda it: {**trial.record(env, log, *it, energy),
@@ -126,8 +126,10 @@ def chunk_runner(env, energy=None, perturb=None, insertion_s: float | None = Non
                 f"  step {t}/{total}: {ended}/{len(items)} trials ended, {time.perf_counter() - t0:.1f} s",
                 flush=True)
         log = trial.run_batch(env, seeds, targets, **kw)
+        extra = ((lambda i, t: trial.insertion_record([trial.insertion_from_log(env, log, i, t)], 0))
+                 if insertion_s is not None else (lambda i, t: {}))
         with ThreadPoolExecutor(max(1, min(len(targets), os.cpu_count() or 1))) as pool:  # numpy frees the GIL
-            return list(pool.map(lambda it: trial.record(env, log, *it, energy), enumerate(targets)))
+            return list(pool.map(lambda it: {**trial.record(env, log, *it, energy), **extra(*it)}, enumerate(targets)))
     return run_chunk
 
 

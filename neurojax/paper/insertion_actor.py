@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from functools import lru_cache
+from functools import lru_cache, partial
 from importlib import resources
 from pathlib import Path
 from typing import NamedTuple
@@ -262,8 +262,20 @@ def policy(actor: Actor, dxy_mm, push_n, target: int) -> np.ndarray:
     return np.asarray(v, np.float64) * 1e-3
 
 
+def velocity(cfg: ActorConfig, net, dec_w, dec_b, dxy_mm, push_n, target) -> jax.Array:
+    """The fixed-point actor's tip velocity (m/s, f32[3]) in JAX, so it runs inside a jitted step (the MJX
+    closed loop's insertion phase); `policy` is the same network for the host loop."""
+    d = jnp.asarray(dxy_mm, jnp.float32)
+    stim = stimulus(cfg, d, jnp.asarray(push_n, jnp.float32), jnp.asarray(target, jnp.int32))
+    return _velocity(cfg, net, dec_w, dec_b, stim, d) * 1e-3
+
+
+def _velocity(cfg: ActorConfig, net, dec_w, dec_b, stim, dxy):
+    """Network, decoder and stimulus -> tip velocity, mm/s."""
+    return decode(cfg, fixed_rates(net, encode(cfg, stim), cfg.steps), dec_w, dec_b, dxy)
+
+
 @lru_cache(maxsize=8)
 def _act_fixed(cfg: ActorConfig):
     """The jitted fixed-point actor step of one config (network, decoder, stimulus) -> mm/s."""
-    return jax.jit(lambda net, dec_w, dec_b, stim, dxy: decode(
-        cfg, fixed_rates(net, encode(cfg, stim), cfg.steps), dec_w, dec_b, dxy))
+    return jax.jit(partial(_velocity, cfg))

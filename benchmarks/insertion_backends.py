@@ -1,0 +1,107 @@
+"""The insertion search on both backends from the same landings: native C MuJoCo against the MJX step.
+
+For each servo success of the given records.csv files (development seeds only), the plug descends
+straight onto the board at that trial's first-contact point (native, no vibration); from that landing
+the search runs for `--seconds` on the native loop (`insertion_phase.run_insertion`) and, all landings
+as one vmapped batch, inside the MJX closed-loop step (`env.step` with `Env.search_steps`). Prints
+inserted / searched, mean time to insertion and the largest search push per backend, how often the two
+agree, and each backend's wall time (the MJX compile apart); writes the figures as JSON to `--out`.
+
+    python benchmarks/insertion_backends.py docs/results/insertion_dev64/records.csv \
+        --set 'insertion.opening="plug"' 'insertion.policy="spiking"' --out /tmp/backends.json
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from insertion_search import impact_offsets  # noqa: E402
+
+from neurojax.experiments import closed_loop as trial  # noqa: E402
+from neurojax.experiments import env as E  # noqa: E402
+from neurojax.experiments import trials as cmd  # noqa: E402
+from robot import arm as rarm  # noqa: E402
+from robot import insertion as ins  # noqa: E402
+from robot import insertion_phase  # noqa: E402
+from robot.socketboard import SOCKETS  # noqa: E402
+
+
+def landings(arm, cases):
+    """The native landing (state, obs) of each case."""
+    still = lambda k: np.zeros((arm.spec.n_substeps, 3))  # noqa: E731
+    return [insertion_phase.descend_to_contact(arm, rarm.reset(arm, np.random.default_rng(seed)), xy, 0.005, 3000, still)
+            for _, xy, seed in cases]
+
+
+def mjx_states(env, cases, lands):
+    """A batch of MJX closed-loop states, each in its search phase from its landing."""
+    f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
+    out = []
+    for (target, _, seed), (s, o) in zip(cases, lands):
+        st = E.reset(env, jax.random.PRNGKey(seed), jnp.asarray(env.pipe.user_input(target)))
+        pts = ins.search_init(env.arm.spec.insertion, f32(o.tip_pos), jax.random.fold_in(jax.random.PRNGKey(seed), 1)).points
+        out.append(st._replace(arm=jax.tree.map(lambda a, b: jnp.asarray(a, jnp.asarray(b).dtype), s, st.arm),
+                               contact=jnp.asarray(True), out=st.out._replace(tip=f32(o.tip_pos), push=f32(o.push_max)),
+                               search=E.Search(jnp.asarray(True), st.t, f32(o.tip_pos)[:2], pts)))
+    return jax.tree.map(lambda *a: jnp.stack(a), *out)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("records", nargs="+", type=Path)
+    ap.add_argument("--set", nargs="*", default=[], help="robot config overrides, e.g. 'insertion.opening=\"plug\"'")
+    ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--out", type=Path)
+    a = ap.parse_args(argv)
+    cases = impact_offsets(a.records)
+    build = lambda b: cmd.build_env(cmd.TrialsConfig(backend=b, rig="cpu", time_limit_s=0.1, insertion_s=a.seconds,  # noqa: E731
+                                                     overrides=cmd.Overrides.route(list(a.set))))[0]
+    env_n, env_m = build("native"), build("mjx")
+    lands = landings(env_n.arm, cases)
+    still = lambda k: np.zeros((env_n.arm.spec.n_substeps, 3))  # noqa: E731
+    actor = trial.spiking_actor(env_n.arm.spec.insertion)
+    t0 = time.perf_counter()
+    nat = [insertion_phase.run_insertion(env_n.arm, s, o, SOCKETS.index(tg), a.seconds, np.random.default_rng(seed), still, actor)
+           for (tg, _, seed), (s, o) in zip(cases, lands)]
+    t_nat = time.perf_counter() - t0
+    states = mjx_states(env_m, cases, lands)
+    roll = jax.jit(jax.vmap(lambda st: trial.rollout(env_m, st, env_m.search_steps + 1)))
+    t0 = time.perf_counter()
+    compiled = roll.lower(states).compile()
+    t_compile = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    _, out = jax.block_until_ready(compiled(states))
+    t_mjx = time.perf_counter() - t0
+    search, tip, push = np.asarray(out.search), np.asarray(out.tip), np.asarray(out.push)
+    cfg, dt = env_m.arm.spec.insertion, env_m.arm.spec.control_dt
+    mj = []
+    for i, (tg, _, _) in enumerate(cases):
+        n = int(search[i].sum())
+        ok = bool(ins.inserted(cfg, np.asarray(env_m.arm.spec.holes[SOCKETS.index(tg)]), tip[i, n - 1])) if n else False
+        mj.append((ok, n * dt if ok else float("nan"), float(push[i, 1:n].max()) if n > 1 else 0.0))
+
+    def summary(rows):
+        t = [r[1] for r in rows if r[0]]
+        return {"inserted": sum(r[0] for r in rows), "mean_time_s": float(np.mean(t)) if t else None,
+                "max_push_n": float(max(r[2] for r in rows)), "above_max_force": sum(r[2] > cfg.max_force for r in rows)}
+    res = {"records": [str(p) for p in a.records], "set": a.set, "seconds": a.seconds, "landings": len(cases),
+           "native": {**summary([(r.inserted, r.time_s, r.peak_force_n) for r in nat]), "wall_s": t_nat},
+           "mjx": {**summary(mj), "wall_s": t_mjx, "compile_s": t_compile, "device": str(jax.devices()[0])},
+           "both": sum(r.inserted and m[0] for r, m in zip(nat, mj)),
+           "native_only": sum(r.inserted and not m[0] for r, m in zip(nat, mj)),
+           "mjx_only": sum(m[0] and not r.inserted for r, m in zip(nat, mj))}
+    print(json.dumps(res, indent=1))
+    if a.out:
+        a.out.write_text(json.dumps(res, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -3,7 +3,7 @@
 For each servo success of the given records.csv files (development seeds only), the plug descends
 straight onto the board at that trial's first-contact point (native, no vibration); from that landing
 the search runs for `--seconds` on the native loop (`insertion_phase.run_insertion`) and, all landings
-as one vmapped batch, inside the MJX closed-loop step (`env.step` with `Env.search_steps`). Prints
+in vmapped batches (`--batch`), inside the MJX closed-loop step (`env.step` with `Env.search_steps`). Prints
 inserted / searched, mean time to insertion and the largest search push per backend, how often the two
 agree, and each backend's wall time (the MJX compile apart); writes the figures as JSON to `--out`.
 
@@ -54,11 +54,20 @@ def mjx_states(env, cases, lands):
     return jax.tree.map(lambda *a: jnp.stack(a), *out)
 
 
+def rollout(env, state, steps: int):
+    """`steps` closed-loop steps of one trial; returns only what the search needs (search flag, tip, push)."""
+    def body(s, _):
+        s = E.step(env, s)
+        return s, (s.out.search, s.out.tip, s.out.push)
+    return jax.lax.scan(body, state, None, length=steps)[1]
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("records", nargs="+", type=Path)
     ap.add_argument("--set", nargs="*", default=[], help="robot config overrides, e.g. 'insertion.opening=\"plug\"'")
     ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--batch", type=int, default=8, help="MJX landings per device call (memory)")
     ap.add_argument("--out", type=Path)
     a = ap.parse_args(argv)
     cases = impact_offsets(a.records)
@@ -72,15 +81,20 @@ def main(argv=None) -> None:
     nat = [insertion_phase.run_insertion(env_n.arm, s, o, SOCKETS.index(tg), a.seconds, np.random.default_rng(seed), still, actor)
            for (tg, _, seed), (s, o) in zip(cases, lands)]
     t_nat = time.perf_counter() - t0
-    states = mjx_states(env_m, cases, lands)
-    roll = jax.jit(jax.vmap(lambda st: trial.rollout(env_m, st, env_m.search_steps + 1)))
+    roll = jax.jit(jax.vmap(lambda st: rollout(env_m, st, env_m.search_steps + 1)))
+    batches = [list(range(k, min(k + a.batch, len(cases)))) for k in range(0, len(cases), a.batch)]
+    pad = lambda idx: idx + [idx[-1]] * (a.batch - len(idx))  # noqa: E731  (one program for every batch)
     t0 = time.perf_counter()
-    compiled = roll.lower(states).compile()
-    t_compile = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    _, out = jax.block_until_ready(compiled(states))
-    t_mjx = time.perf_counter() - t0
-    search, tip, push = np.asarray(out.search), np.asarray(out.tip), np.asarray(out.push)
+    compiled = roll.lower(mjx_states(env_m, [cases[i] for i in pad(batches[0])],
+                                     [lands[i] for i in pad(batches[0])])).compile()
+    t_compile, t_mjx, parts = time.perf_counter() - t0, 0.0, []
+    for idx in batches:
+        states = mjx_states(env_m, [cases[i] for i in pad(idx)], [lands[i] for i in pad(idx)])
+        t0 = time.perf_counter()
+        out = jax.block_until_ready(compiled(states))
+        t_mjx += time.perf_counter() - t0
+        parts.append([np.asarray(x)[:len(idx)] for x in out])
+    search, tip, push = (np.concatenate([p[k] for p in parts]) for k in range(3))
     cfg, dt = env_m.arm.spec.insertion, env_m.arm.spec.control_dt
     mj = []
     for i, (tg, _, _) in enumerate(cases):

@@ -68,9 +68,10 @@ def main(argv=None) -> None:
     ap.add_argument("--set", nargs="*", default=[], help="robot config overrides, e.g. 'insertion.opening=\"plug\"'")
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--batch", type=int, default=8, help="MJX landings per device call (memory)")
+    ap.add_argument("--n", type=int, default=None, help="only the first N landings")
     ap.add_argument("--out", type=Path)
     a = ap.parse_args(argv)
-    cases = impact_offsets(a.records)
+    cases = impact_offsets(a.records)[:a.n]
     build = lambda b: cmd.build_env(cmd.TrialsConfig(backend=b, rig="cpu", time_limit_s=0.1, insertion_s=a.seconds,  # noqa: E731
                                                      overrides=cmd.Overrides.route(list(a.set))))[0]
     env_n, env_m = build("native"), build("mjx")

@@ -174,12 +174,11 @@ def insertion_from_log(env: Env, log: StepLog, i: int, target: str):
     if not hit.size or log.bad[i, hit[0]]:
         return None
     c, cfg, dt = int(hit[0]), env.arm.spec.insertion, env.arm.spec.control_dt
-    k = np.flatnonzero(log.search[i])          # the search steps, c + 1 .. c + n
-    n = len(k)
+    n = int(log.search[i].sum())               # the search steps, c + 1 .. c + n
     tips, push = log.tip[i, c + 1:c + 1 + n].astype(float), log.push[i, c + 1:c + 1 + n].astype(float)
     bad = bool(log.bad[i, c + 1:c + 1 + n].any())
-    last = log.tip[i, c + n] if n else log.tip[i, c]
-    done = not bad and bool(ins.inserted(cfg, np.asarray(env.arm.spec.holes[socketboard.SOCKETS.index(target)]), last))
+    hole = np.asarray(env.arm.spec.holes[socketboard.SOCKETS.index(target)])
+    done = not bad and bool(ins.inserted(cfg, hole, log.tip[i, c + n]))
     return InsertionResult(done, n * dt if done else float("nan"), float(push[1:].max()) if n > 1 else 0.0,
                            max(float(log.push[i, c]), float(push[0]) if n else 0.0), bad, tips, push)
 

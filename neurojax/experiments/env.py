@@ -261,7 +261,8 @@ def step(env: Env, state: EnvState) -> EnvState:
         v = search_velocity(env, state, k)
         command = jax.tree.map(lambda a, b: jnp.where(searching, a, b),
                                rarm.velocity_command(arm, state.arm, v), command)
-        forces = jnp.where(searching & (not cfg.vibrate), 0.0, forces)
+        if not cfg.vibrate:
+            forces = jnp.where(searching, 0.0, forces)
         over = state.done | finish
     else:
         over = state.done

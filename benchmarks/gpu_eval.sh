@@ -35,6 +35,8 @@
 # CONFIG=FILE runs eval250, repeat, chunk125, reproduce and tune with that pipeline config (--config).
 # EVAL_TUNED=1: the stages after tune run with the tune's tune/tuned.toml instead.
 # Usage: OUT=DIR [STAGES="eval250 reproduce"] [CONFIG=configs/tuned.toml] [LIMIT=585] bash benchmarks/gpu_eval.sh
+# Each stage gets what is left of LIMIT less 15 s; SIGKILL follows its SIGTERM after 10 s (the CLI's
+# KeyboardInterrupt waits for the running XLA program), so the call ends inside LIMIT with the finished stages packed.
 # Needs mujoco and mujoco-mjx 4.1 importable (wheels in .whl/ are installed to /tmp/site if present).
 # Outputs: DIR/gpu_eval.tgz (re-packed after each stage: each stage's console log and outputs); the JAX
 # persistent compilation cache lives in /tmp/jaxcache, so later stages show the warm start-up time.
@@ -61,7 +63,7 @@ pack() {
 python3 -c "import jax, mujoco; from mujoco import mjx; print('jax', jax.__version__, jax.devices(), 'mujoco', mujoco.__version__)"
 trials() {  # name, extra args
   local name=$1; shift
-  /usr/bin/time -f "$name wall %e s" timeout $(left 5) python3 -m neurojax trials --n 250 --target random \
+  /usr/bin/time -f "$name wall %e s" timeout -k 10 $(left 15) python3 -m neurojax trials --n 250 --target random \
     --seed 1000000 --backend mjx --rig full --chunk 250 --no-energy --out "$W/$name" "${CFG[@]}" "$@" \
     > "$W/$name.log" 2>&1
   tail -22 "$W/$name.log"
@@ -87,7 +89,7 @@ for stage in $STAGES; do
     eval250) trials eval250 ;;
     insertion) trials insertion --insertion --set 'insertion.opening="plug"' 'insertion.policy="spiking"' ;;
     insbackends)
-      /usr/bin/time -f "insbackends wall %e s" timeout $(left 5) python3 benchmarks/insertion_backends.py \
+      /usr/bin/time -f "insbackends wall %e s" timeout -k 10 $(left 15) python3 benchmarks/insertion_backends.py \
         docs/results/insertion_dev64/records.csv --set 'insertion.opening="plug"' 'insertion.policy="spiking"' \
         --out "$W/insertion_backends.json" > "$W/insbackends.log" 2>&1
       tail -30 "$W/insbackends.log" ;;
@@ -100,14 +102,14 @@ for stage in $STAGES; do
     parts)
       for f in deterministic default; do   # the flag's run first, each given at most half of what is left
         [ $f = deterministic ] && x="${XLA_FLAGS:-} --xla_gpu_deterministic_ops=true" || x="${XLA_FLAGS:-}"
-        [ $f = deterministic ] && t=$(( $(left 5) / 2 )) || t=$(left 5)
-        XLA_FLAGS="$x" /usr/bin/time -f "parts_$f wall %e s" timeout $t python3 benchmarks/determinism_parts.py \
+        [ $f = deterministic ] && t=$(( $(left 15) / 2 )) || t=$(left 15)
+        XLA_FLAGS="$x" /usr/bin/time -f "parts_$f wall %e s" timeout -k 10 $t python3 benchmarks/determinism_parts.py \
           --n 64 --steps 150 --out "$W/parts_$f.json" > "$W/parts_$f.log" 2>&1
         tail -3 "$W/parts_$f.log"; cat "$W/parts_$f.json" 2>/dev/null | tr -d ' \n'; echo
       done ;;
     harvest)
       for h in "train 512 0" "test 128 200000"; do set -- $h
-        /usr/bin/time -f "harvest_$1 wall %e s" timeout $(left 5) python3 -m neurojax harvest --n $2 --seed $3 \
+        /usr/bin/time -f "harvest_$1 wall %e s" timeout -k 10 $(left 15) python3 -m neurojax harvest --n $2 --seed $3 \
           --target random --backend mjx --rig full --time-limit 30 --chunk $2 --out "$W/harvest_$1" \
           > "$W/harvest_$1.log" 2>&1
         tail -3 "$W/harvest_$1.log"
@@ -116,18 +118,18 @@ for stage in $STAGES; do
       if [ ! -d "$W/harvest_train" ] || [ ! -d "$W/harvest_test" ]; then
         echo "inloop needs the harvest stage before it in the same STAGES"; continue
       fi
-      /usr/bin/time -f "inloop_train wall %e s" timeout $(left 5) python3 -m neurojax train-classifier \
+      /usr/bin/time -f "inloop_train wall %e s" timeout -k 10 $(left 15) python3 -m neurojax train-classifier \
         --harvest "$W/harvest_train" --val-fraction 0.2 --synthetic 2000 --epochs 10 --set data.bins=8 \
         train.lr=3e-4 train.lr_final=3e-4 'train.init_weights="neurojax/data/classifier.npz"' \
         --out "$W/inloop.npz" > "$W/inloop_train.log" 2>&1
       tail -3 "$W/inloop_train.log"
       for w in shipped inloop; do
         [ $w = inloop ] && set -- --weights "$W/inloop.npz" || set --
-        timeout $(left 5) python3 -m neurojax eval-classifier --harvest "$W/harvest_test" --set data.bins=16 \
+        timeout -k 10 $(left 15) python3 -m neurojax eval-classifier --harvest "$W/harvest_test" --set data.bins=16 \
           --out "$W/inloop_eval_$w" "$@" > "$W/inloop_eval_$w.log" 2>&1
         tail -1 "$W/inloop_eval_$w.log"
       done
-      /usr/bin/time -f "inloop_trials wall %e s" timeout $(left 5) python3 -m neurojax trials --n 128 --target random \
+      /usr/bin/time -f "inloop_trials wall %e s" timeout -k 10 $(left 15) python3 -m neurojax trials --n 128 --target random \
         --seed 300000 --backend mjx --rig full --time-limit 30 --chunk 128 --no-energy --out "$W/inloop_trials" \
         --set "classifier.weights=\"$W/inloop.npz\"" > "$W/inloop_trials.log" 2>&1
       tail -8 "$W/inloop_trials.log" ;;
@@ -142,7 +144,7 @@ for stage in $STAGES; do
           no_eb2_extra) set -- --set nsm.eb2_self=0 nsm.eb2_to_cod=0 nsm.eb2_to_memory=0 nsm.eb2_to_selective=0 ;;
           *) echo "unknown ablation $v" >&2; continue ;;
         esac
-        /usr/bin/time -f "ablate_$v wall %e s" timeout $(left 5) python3 -m neurojax trials --n 128 --target random \
+        /usr/bin/time -f "ablate_$v wall %e s" timeout -k 10 $(left 15) python3 -m neurojax trials --n 128 --target random \
           --seed 300000 --backend mjx --rig full --time-limit 30 --chunk 128 --no-energy --out "$W/ablate_$v" "$@" \
           > "$W/ablate_$v.log" 2>&1
         tail -8 "$W/ablate_$v.log"
@@ -156,21 +158,21 @@ for stage in $STAGES; do
                 inhibitor.to_selective=-40:-8 selective.input_weight=4:16 memory.to_selective=-15:-1}; do
         set -- "$@" --space "$k"
       done
-      /usr/bin/time -f "tune wall %e s" timeout $(left 5) python3 -m neurojax tune --mode robot --backend mjx \
+      /usr/bin/time -f "tune wall %e s" timeout -k 10 $(left 15) python3 -m neurojax tune --mode robot --backend mjx \
         --rig full --time-limit 30 --trials 16 --seed 700000 --targets all --heldout-trials 32 \
         --heldout-seed 800000 --generations ${TUNE_GENERATIONS:-4} --popsize 8 --sigma0 0.15 --tune-seed 1 \
         --out "$W/tune" "${CFG[@]}" "$@" > "$W/tune.log" 2>&1
       tail -25 "$W/tune.log"
       if [ "${EVAL_TUNED:-0}" = 1 ] && [ -f "$W/tune/tuned.toml" ]; then CFG=(--config "$W/tune/tuned.toml"); fi ;;
     profile)
-      /usr/bin/time -f "profile wall %e s" timeout $(left 5) python3 benchmarks/profile_step.py --batch 1024 \
+      /usr/bin/time -f "profile wall %e s" timeout -k 10 $(left 15) python3 benchmarks/profile_step.py --batch 1024 \
         --out "$W/profile_step.json" > "$W/profile.log" 2>&1
       grep -v '^ ' "$W/profile.log" | tail -9 ;;
     envtest)
-      timeout $(left 5) python3 -m pytest -q tests/test_env.py -p no:cacheprovider > "$W/envtest.log" 2>&1
+      timeout -k 10 $(left 15) python3 -m pytest -q tests/test_env.py -p no:cacheprovider > "$W/envtest.log" 2>&1
       tail -5 "$W/envtest.log" ;;
     reproduce)
-      /usr/bin/time -f "reproduce wall %e s" timeout $(left 5) python3 -m neurojax reproduce --seed 1000000 \
+      /usr/bin/time -f "reproduce wall %e s" timeout -k 10 $(left 15) python3 -m neurojax reproduce --seed 1000000 \
         --seeds 50 --steps 400 --batch 50 --out "$W/reproduce_eval" "${CFG[@]}" > "$W/reproduce.log" 2>&1
       tail -14 "$W/reproduce.log" ;;
   esac

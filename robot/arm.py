@@ -310,19 +310,24 @@ def step(arm: Arm, state: ArmState, actor_counts, key, t=0) -> tuple[ArmState, A
     return step_native(arm, state, np.asarray(actor_counts, np.int32), np.asarray(forces, float))
 
 
+def _floored(s: ArmSpec) -> ctl.ControllerConfig:
+    """The controller whose tip target may go down to the hole floors (`insertion.depth`) when the board has
+    holes: a plug that enters a hole without touching its walls descends to the floor and touches there."""
+    return dataclasses.replace(s.ctrl, target_z_min=-s.insertion.depth) if s.insertion.enabled else s.ctrl
+
+
 def actor_command(arm: Arm, state: ArmState, counts):
     """The actor's command: (velocity f[3], advanced tip target f[3], counts buffer)."""
     s = arm.spec
     buf = ctl.push_counts(state.counts, counts)
     v = ctl.velocity_command(s.ctrl, buf)
-    return v, ctl.integrate_target(s.ctrl, state.x_des, v, s.control_dt, arm.board_centre), buf
+    return v, ctl.integrate_target(_floored(s), state.x_des, v, s.control_dt, arm.board_centre), buf
 
 
 def velocity_command(arm: Arm, state: ArmState, v):
-    """A direct tip velocity (m/s) as the command; the target may go down to the hole floors (insertion)."""
+    """A direct tip velocity (m/s) as the command (the insertion search; the target may go down to the floors)."""
     s = arm.spec
-    floor = dataclasses.replace(s.ctrl, target_z_min=-s.insertion.depth)
-    return v, ctl.integrate_target(floor, state.x_des, v, s.control_dt, arm.board_centre), state.counts
+    return v, ctl.integrate_target(_floored(s), state.x_des, v, s.control_dt, arm.board_centre), state.counts
 
 
 def _control(arm: Arm, state: ArmState, command, q, x, R, jacp, jacr, bias):

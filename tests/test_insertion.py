@@ -72,6 +72,24 @@ def test_aligned_plug_drops_to_the_hole_floor_and_flat_board_holds_it(arm):
     assert push[-1] > 20.0                                         # it really pushes
 
 
+def test_actor_descent_into_a_hole_touches_its_floor():
+    """The servo's own -z spikes take a plug that enters a hole untouched down to the floor, where the contact fires."""
+    arm = A.make_arm(A.load_config(overrides=["insertion.enabled=true", 'insertion.opening="plug"']))
+    hole, depth = np.array(arm.spec.holes[ETH]), arm.spec.insertion.depth
+    s = A.reset(arm, np.random.default_rng(SEED))
+    for _ in range(200):                                            # over the hole's centre, 5 mm above the top
+        v = np.clip((np.array([*hole[:2], 0.005]) - s.x_des) / arm.spec.control_dt, -0.05, 0.05)
+        s, o = A.step_native_velocity(arm, s, v, _still(0))
+    down = np.array([1, 0, 0, 0, 0], np.int32)                      # the actor's -z neuron alone
+    for _ in range(1000):
+        s, o = A.step_native(arm, s, down, _still(0))
+        if bool(o.contact):
+            break
+    assert bool(o.contact) and not bool(o.bad)
+    assert o.tip_pos[2] == pytest.approx(-depth, abs=1e-3)          # the floor, not the -3 mm servo floor
+    assert int(o.socket) == ETH
+
+
 def test_search_inserts_from_a_few_mm_off(arm):
     hole = np.array(arm.spec.holes[ETH])
     c = arm.spec.insertion

@@ -11,8 +11,9 @@ def add_arguments(p) -> None:
     p.add_argument("--render", type=int, default=None, metavar="K", help="save trial K as a PNG strip")
     p.add_argument("--no-energy", action="store_true", help="skip the Loihi 2 energy estimate (energy_mj = NaN)")
     p.add_argument("--insertion", action="store_true",
-                   help="after the first contact, run the classical insertion search (native backend; turns on "
-                        "insertion.enabled, the socket holes; records add inserted, insertion_time_s, peak_force_n)")
+                   help="after the first contact, search for the hole (insertion.policy: classical or spiking; both "
+                        "backends; turns on insertion.enabled, the socket holes; records add inserted, "
+                        "insertion_time_s, peak_force_n)")
     p.add_argument("--insertion-time", type=float, default=30.0, metavar="SECONDS",
                    help="with --insertion: search time after the first contact (simulated s)")
 

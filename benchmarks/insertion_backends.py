@@ -43,14 +43,10 @@ def landings(arm, cases):
 
 def mjx_states(env, cases, lands):
     """A batch of MJX closed-loop states, each in its search phase from its landing."""
-    f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
     out = []
     for (target, _, seed), (s, o) in zip(cases, lands):
         st = E.reset(env, jax.random.PRNGKey(seed), jnp.asarray(env.pipe.user_input(target)))
-        pts = ins.search_init(env.arm.spec.insertion, f32(o.tip_pos), jax.random.fold_in(jax.random.PRNGKey(seed), 1)).points
-        out.append(st._replace(arm=jax.tree.map(lambda a, b: jnp.asarray(a, jnp.asarray(b).dtype), s, st.arm),
-                               contact=jnp.asarray(True), out=st.out._replace(tip=f32(o.tip_pos), push=f32(o.push_max)),
-                               search=E.Search(jnp.asarray(True), st.t, f32(o.tip_pos)[:2], pts)))
+        out.append(E.searching_from(env, st, s, o, jax.random.fold_in(jax.random.PRNGKey(seed), 1)))
     return jax.tree.map(lambda *a: jnp.stack(a), *out)
 
 

@@ -238,11 +238,7 @@ def test_mjx_step_searches_from_a_landing_and_inserts(policy):
     s, o = I.descend_to_contact(native, A.reset(native, np.random.default_rng(SEED)), hole[:2] + [0.002, 0.0],
                                 0.005, 3000, _still)
     st = E.reset(env, jax.random.PRNGKey(5), jnp.asarray(env.pipe.user_input("ethernet")))
-    f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
-    pts = ins.search_init(env.arm.spec.insertion, f32(o.tip_pos), jax.random.PRNGKey(0)).points
-    st = st._replace(arm=jax.tree.map(lambda a, b: jnp.asarray(a, jnp.asarray(b).dtype), s, st.arm), contact=jnp.asarray(True),
-                     out=st.out._replace(tip=f32(o.tip_pos), push=f32(o.push_max)),
-                     search=E.Search(jnp.asarray(True), st.t, f32(o.tip_pos)[:2], pts))
+    st = E.searching_from(env, st, s, o, jax.random.PRNGKey(0))
     end, out = jax.jit(lambda st: trial.rollout(env, st, env.search_steps + 5))(st)
     n = int(np.asarray(out.search).sum())
     tips = np.asarray(out.tip)

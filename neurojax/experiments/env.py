@@ -240,6 +240,18 @@ def reset(env: Env, key, user) -> EnvState:
                     jnp.stack([k_bins, k_vib, k_trem]), user, jnp.zeros((), jnp.int32), out, _no_search(env))
 
 
+def searching_from(env: Env, state: EnvState, arm_state: rarm.ArmState, obs: rarm.ArmObs, key) -> EnvState:
+    """`state` put in its search phase from a landing: the arm's state and contact observation of a native
+    landing (`insertion_phase.descend_to_contact`), the search points drawn from `key`. Tests and
+    benchmarks start MJX searches from known impact points this way."""
+    f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
+    tip = f32(obs.tip_pos)
+    points = ins.search_init(env.arm.spec.insertion, tip, key).points
+    arm = jax.tree.map(lambda a, b: jnp.asarray(a, jnp.asarray(b).dtype), arm_state, state.arm)
+    return state._replace(arm=arm, contact=jnp.asarray(True), out=state.out._replace(tip=tip, push=f32(obs.push_max)),
+                          search=Search(jnp.asarray(True), state.t, tip[:2], points))
+
+
 def step(env: Env, state: EnvState) -> EnvState:
     """One control step of one trial (pure; MJX physics). A finished trial keeps its state."""
     k_bins, k_vib, k_trem = state.keys

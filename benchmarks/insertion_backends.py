@@ -66,6 +66,7 @@ def main(argv=None) -> None:
     ap.add_argument("--batch", type=int, default=8, help="MJX landings per device call (memory)")
     ap.add_argument("--n", type=int, default=None, help="only the first N landings")
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--traces", type=Path, help="also save each search's tip (m) and push (N) per step, both backends (.npz)")
     a = ap.parse_args(argv)
     cases = impact_offsets(a.records)[:a.n]
     build = lambda b: cmd.build_env(cmd.TrialsConfig(backend=b, rig="cpu", time_limit_s=0.1, insertion_s=a.seconds,  # noqa: E731
@@ -75,8 +76,11 @@ def main(argv=None) -> None:
     still = lambda k: np.zeros((env_n.arm.spec.n_substeps, 3))  # noqa: E731
     actor = trial.spiking_actor(env_n.arm.spec.insertion)
     t0 = time.perf_counter()
-    nat = [insertion_phase.run_insertion(env_n.arm, s, o, SOCKETS.index(tg), a.seconds, np.random.default_rng(seed), still, actor)
-           for (tg, _, seed), (s, o) in zip(cases, lands)]
+    nat = []
+    for (tg, _, seed), (s, o) in zip(cases, lands):
+        nat.append(insertion_phase.run_insertion(env_n.arm, s, o, SOCKETS.index(tg), a.seconds, np.random.default_rng(seed),
+                                                 still, actor))
+        print(f"native {len(nat)}/{len(cases)} searches, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     t_nat = time.perf_counter() - t0
     roll = jax.jit(jax.vmap(lambda st: rollout(env_m, st, env_m.search_steps + 1)))
     batches = [list(range(k, min(k + a.batch, len(cases)))) for k in range(0, len(cases), a.batch)]
@@ -85,12 +89,14 @@ def main(argv=None) -> None:
     compiled = roll.lower(mjx_states(env_m, [cases[i] for i in pad(batches[0])],
                                      [lands[i] for i in pad(batches[0])])).compile()
     t_compile, t_mjx, parts = time.perf_counter() - t0, 0.0, []
+    print(f"mjx compiled in {t_compile:.0f} s", file=sys.stderr, flush=True)
     for idx in batches:
         states = mjx_states(env_m, [cases[i] for i in pad(idx)], [lands[i] for i in pad(idx)])
         t0 = time.perf_counter()
         out = jax.block_until_ready(compiled(states))
         t_mjx += time.perf_counter() - t0
         parts.append([np.asarray(x)[:len(idx)] for x in out])
+        print(f"mjx {idx[-1] + 1}/{len(cases)} searches, {t_mjx:.0f} s", file=sys.stderr, flush=True)
     search, tip, push = (np.concatenate([p[k] for p in parts]) for k in range(3))
     cfg, dt = env_m.arm.spec.insertion, env_m.arm.spec.control_dt
     mj = []
@@ -109,6 +115,14 @@ def main(argv=None) -> None:
            "both": sum(r.inserted and m[0] for r, m in zip(nat, mj)),
            "native_only": sum(r.inserted and not m[0] for r, m in zip(nat, mj)),
            "mjx_only": sum(m[0] and not r.inserted for r, m in zip(nat, mj))}
+    if a.traces:
+        steps = search.shape[1]
+        pad = lambda x, n, fill: np.concatenate([x[:n], np.full((steps - n, *x.shape[1:]), fill)])  # noqa: E731
+        np.savez_compressed(a.traces, target=np.array([c[0] for c in cases]),
+                            native_tip=np.stack([pad(r.tip, len(r.tip), np.nan) for r in nat]),
+                            native_push=np.stack([pad(r.push, len(r.push), np.nan) for r in nat]),
+                            mjx_tip=np.stack([pad(tip[i], int(search[i].sum()), np.nan) for i in range(len(cases))]),
+                            mjx_push=np.stack([pad(push[i], int(search[i].sum()), np.nan) for i in range(len(cases))]))
     print(json.dumps(res, indent=1))
     if a.out:
         a.out.write_text(json.dumps(res, indent=1) + "\n")

@@ -110,6 +110,11 @@ def test_insertion_folders_report_the_insertion_and_its_pushes_against_the_limit
     peaks = [r["peak_force_n"] for r in run.records if r["contact"]]
     over = rows["searches pushing above the 10 N limit (largest push)"]
     assert over[1] == f"{sum(p > 10 for p in peaks)} ({max(peaks):.1f} N)" and over[2] == str(len(peaks))
+    per_target = [row[-2].split(" / ") for row in report.target_rows(run)]             # "inserted / successes"
+    assert sum(int(k) for k, _ in per_target) == sum(r["inserted"] for r in run.records)
+    assert sum(int(n) for _, n in per_target) == sum(r["success"] for r in run.records)
+    assert all(len(row) == len(report.target_rows(report.load_run(RESULTS / "eval250_mjx"))[0]) + 1
+               for row in report.target_rows(run))                                    # the column only here
     old = report.load_run(RESULTS / "archive" / "insertion_eval250_spiking_69403e5")
     c = report.paired(run, old).counts["insertion"]
     assert c["both"] + c["only_a"] == sum(r["inserted"] for r in run.records)

@@ -197,7 +197,7 @@ def headline_rows(run: Run) -> list[list[str]]:
              ["bad physics (NaN)", fmt_rate(s["bad_rate"]), str(s["bad_rate"]["n"]), ""]]
     if _ok(s["energy_mj"]["value"]):
         rows.append(["Loihi 2 energy per trial", fmt_mean(s["energy_mj"], "mJ", 0), str(s["energy_mj"]["n"]), ""])
-    if "insertion_success_rate_servo" in s:
+    if _inserted_run(run):
         rows += insertion_rows(run)
     return rows
 
@@ -223,9 +223,14 @@ def insertion_rows(run: Run) -> list[list[str]]:
     return rows
 
 
+def _inserted_run(run: Run) -> bool:
+    return "insertion_success_rate_servo" in run.summary
+
+
 def target_rows(run: Run) -> list[list[str]]:
     """Per target: trials, successes under each rule (k / n, %), the in-loop classification, the mean
-    offset of the paper-rule successes and the outcome counts."""
+    offset of the paper-rule successes, the insertions of the paper-rule successes (`--insertion` runs)
+    and the outcome counts."""
     rows = []
     for g, cells in run.summary["by_target"].items():
         recs = [r for r in run.records if r["target"] == g]
@@ -236,7 +241,11 @@ def target_rows(run: Run) -> list[list[str]]:
         cls_text = f"{cls['value'] * 100:.0f} % (n = {cls['n']})" if cls["n"] else "-"
         off = [v for v in (_float(r.get("offset_mm")) for r in recs if r["success"]) if _ok(v)]
         off_text = f"{sum(off) / len(off):.1f} mm" if off else "-"
-        rows.append([str(g), str(len(recs)), *rules, cls_text, off_text,
+        ins = []
+        if _inserted_run(run):
+            hits = [r for r in recs if r["success"]]
+            ins = [f"{sum(bool(r.get('inserted')) for r in hits)} / {len(hits)}"]
+        rows.append([str(g), str(len(recs)), *rules, cls_text, off_text, *ins,
                      ", ".join(f"{counts[o]} {o}" for o in OUTCOMES[1:] if counts[o])])
     return rows
 
@@ -249,7 +258,8 @@ def report_text(run: Run, markdown: bool = False) -> str:
     parts = [f"**{head}**" if markdown else head,
              table(["metric", "neurojax (95 % CI)", "n", "paper (sim.)"], headline_rows(run), markdown),
              table(["target", "trials", *(SHORT_RULE[k].format(r=r) for k in RULE_TEXT), "classification",
-                    "offset of the successes", "failures"],
+                    "offset of the successes", *(["inserted, of the successes"] if _inserted_run(run) else []),
+                    "failures"],
                    target_rows(run), markdown),
              describe(run.provenance)]
     if run.derived_rules:

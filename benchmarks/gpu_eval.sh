@@ -29,7 +29,8 @@
 #   insertion  eval250 with the insertion phase inside the MJX step: --insertion --set 'insertion.opening="plug"'
 #              'insertion.policy="spiking"' (the spiking actor searches up to 30 s after the first contact)
 #   insbackends benchmarks/insertion_backends.py on the landings of docs/results/insertion_dev64 (development
-#              seeds): the spiking actor's search native against MJX from the same landings
+#              seeds): the spiking actor's search native against MJX from the same landings, all in one batch;
+#              per-step tips and pushes in insertion_backends.npz
 #   profile    benchmarks/profile_step.py --batch 1024: each part of the closed-loop step (camera + DVS,
 #              pipeline, physics, whole step, a 100-step rollout, reset): compile time, run time, roofline
 # CONFIG=FILE runs eval250, repeat, chunk125, reproduce and tune with that pipeline config (--config).
@@ -91,7 +92,7 @@ for stage in $STAGES; do
     insbackends)
       /usr/bin/time -f "insbackends wall %e s" timeout -k 10 $(left 15) python3 benchmarks/insertion_backends.py \
         docs/results/insertion_dev64/records.csv --set 'insertion.opening="plug"' 'insertion.policy="spiking"' \
-        --out "$W/insertion_backends.json" > "$W/insbackends.log" 2>&1
+        --batch 64 --out "$W/insertion_backends.json" --traces "$W/insertion_backends.npz" > "$W/insbackends.log" 2>&1
       tail -30 "$W/insbackends.log" ;;
     repeat) trials repeat; same repeat ;;
     chunk125) trials chunk125 --chunk 125; same chunk125 ;;

@@ -5,8 +5,8 @@ straight onto the board at that trial's first-contact point (native, no vibratio
 the search runs for `--seconds` on the native loop (`insertion_phase.run_insertion`) and, all landings
 in vmapped batches (`--batch`), inside the MJX closed-loop step (`env.step` with `Env.search_steps`). Prints
 inserted / searched, mean time to insertion and the largest search push per backend, how often the two
-agree, the steps above `insertion.max_force` and how many of them follow a step without contact (the plug
-re-touching after a lift), and each backend's wall time (the MJX compile apart); writes the figures as JSON
+agree, the steps above `insertion.max_force` and how many of them come within two steps of one without
+contact (the plug re-touching after it fell off a rim), and each backend's wall time (the MJX compile apart); writes the figures as JSON
 to `--out`, each search's per-step tip and push to `--traces`.
 
     python benchmarks/insertion_backends.py docs/results/insertion_dev64/records.csv \
@@ -109,14 +109,15 @@ def main(argv=None) -> None:
     free = env_m.arm.spec.ctrl.contact_force
 
     def summary(rows):
-        """Insertions, mean time, largest push; the steps above the limit, and how many of them follow a step
-        without contact (a re-contact after the plug lifted off)."""
+        """Insertions, mean time, largest push; the steps above the limit, and how many of them come within
+        two steps of one without contact (a re-contact)."""
         t = [r[1] for r in rows if r[0]]
         over = [np.flatnonzero(r[3][1:] > cfg.max_force) + 1 for r in rows]
         return {"inserted": int(sum(bool(r[0]) for r in rows)), "mean_time_s": float(np.mean(t)) if t else None,
                 "max_push_n": float(max(r[2] for r in rows)), "above_max_force": int(sum(r[2] > cfg.max_force for r in rows)),
                 "steps_above_max_force": int(sum(len(k) for k in over)),
-                "of_them_after_a_step_without_contact": int(sum((r[3][k - 1] < free).sum() for r, k in zip(rows, over)))}
+                "of_them_within_2_steps_of_one_without_contact": int(sum(
+                    sum((r[3][max(j - 2, 0):j] < free).any() for j in k) for r, k in zip(rows, over)))}
     res = {"records": [str(p) for p in a.records], "set": a.set, "seconds": a.seconds, "landings": len(cases),
            "native": {**summary([(r.inserted, r.time_s, r.peak_force_n, r.push) for r in nat]), "wall_s": t_nat},
            "mjx": {**summary(mj), "wall_s": t_mjx, "compile_s": t_compile, "device": str(jax.devices()[0])},

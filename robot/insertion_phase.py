@@ -64,7 +64,7 @@ def run_insertion(arm: rarm.Arm, state: rarm.ArmState, obs: rarm.ArmObs, target:
             peak = max(peak, float(obs.push_max))
         tips.append(np.asarray(obs.tip_pos, float).copy())
         pushes.append(float(obs.push_max))
-    done = ins.inserted(cfg, hole, obs.tip_pos)
+    done = bool(ins.inserted(cfg, hole, obs.tip_pos))
     return result(done, len(tips) * dt if done else float("nan"), False)
 
 

@@ -108,7 +108,7 @@ def test_far_off_does_not_insert_and_never_exceeds_the_force_limit(arm):
     rng = np.random.default_rng(SEED)
     s, o = I.descend_to_contact(arm, A.reset(arm, rng), hole[:2] + [0.0, -0.020], 0.005, 3000, _still)
     r = I.run_insertion(arm, s, o, ETH, 30.0, rng, _still)
-    assert not r.inserted and np.isnan(r.time_s) and not r.bad
+    assert r.inserted is False and np.isnan(r.time_s) and not r.bad              # a plain bool (JSON-safe)
     assert len(r.tip) == 1500 and r.tip[:, 2].min() > -5e-4
     assert 0.5 * arm.spec.insertion.target_force < r.peak_force_n <= arm.spec.insertion.max_force
 

@@ -113,25 +113,25 @@ def main(argv=None) -> None:
         two steps of one without contact (a re-contact)."""
         t = [r[1] for r in rows if r[0]]
         over = [np.flatnonzero(r[3][1:] > cfg.max_force) + 1 for r in rows]
-        return {"inserted": int(sum(bool(r[0]) for r in rows)), "mean_time_s": float(np.mean(t)) if t else None,
-                "max_push_n": float(max(r[2] for r in rows)), "above_max_force": int(sum(r[2] > cfg.max_force for r in rows)),
+        return {"inserted": sum(r[0] for r in rows), "mean_time_s": float(np.mean(t)) if t else None,
+                "max_push_n": float(max(r[2] for r in rows)), "above_max_force": sum(r[2] > cfg.max_force for r in rows),
                 "steps_above_max_force": int(sum(len(k) for k in over)),
                 "of_them_within_2_steps_of_one_without_contact": int(sum(
                     sum((r[3][max(j - 2, 0):j] < free).any() for j in k) for r, k in zip(rows, over)))}
     res = {"records": [str(p) for p in a.records], "set": a.set, "seconds": a.seconds, "landings": len(cases),
            "native": {**summary([(r.inserted, r.time_s, r.peak_force_n, r.push) for r in nat]), "wall_s": t_nat},
            "mjx": {**summary(mj), "wall_s": t_mjx, "compile_s": t_compile, "device": str(jax.devices()[0])},
-           "both": int(sum(bool(r.inserted and m[0]) for r, m in zip(nat, mj))),
-           "native_only": int(sum(bool(r.inserted and not m[0]) for r, m in zip(nat, mj))),
-           "mjx_only": int(sum(bool(m[0] and not r.inserted) for r, m in zip(nat, mj)))}
+           "both": sum(r.inserted and m[0] for r, m in zip(nat, mj)),
+           "native_only": sum(r.inserted and not m[0] for r, m in zip(nat, mj)),
+           "mjx_only": sum(m[0] and not r.inserted for r, m in zip(nat, mj))}
     if a.traces:
         steps = search.shape[1]
-        pad = lambda x, n, fill: np.concatenate([x[:n], np.full((steps - n, *x.shape[1:]), fill)])  # noqa: E731
+        pad = lambda x: np.concatenate([x, np.full((steps - len(x), *x.shape[1:]), np.nan)])  # noqa: E731
+        n = [len(m[3]) for m in mj]
         np.savez_compressed(a.traces, target=np.array([c[0] for c in cases]),
-                            native_tip=np.stack([pad(r.tip, len(r.tip), np.nan) for r in nat]),
-                            native_push=np.stack([pad(r.push, len(r.push), np.nan) for r in nat]),
-                            mjx_tip=np.stack([pad(tip[i], int(search[i].sum()), np.nan) for i in range(len(cases))]),
-                            mjx_push=np.stack([pad(push[i], int(search[i].sum()), np.nan) for i in range(len(cases))]))
+                            native_tip=np.stack([pad(r.tip) for r in nat]), native_push=np.stack([pad(r.push) for r in nat]),
+                            mjx_tip=np.stack([pad(tip[i, :k]) for i, k in enumerate(n)]),
+                            mjx_push=np.stack([pad(m[3]) for m in mj]))
     print(json.dumps(res, indent=1))
     if a.out:
         a.out.write_text(json.dumps(res, indent=1) + "\n")

@@ -7,7 +7,7 @@ in vmapped batches (`--batch`), inside the MJX closed-loop step (`env.step` with
 inserted / searched, mean time to insertion and the largest search push per backend, how often the two
 agree, the steps above `insertion.max_force` and how many of them come within two steps of one without
 contact (the plug re-touching after it fell off a rim), and each backend's wall time (the MJX compile apart); writes the figures as JSON
-to `--out`, each search's per-step tip and push to `--traces`.
+to `--out`, each search's per-step tip and push to `--traces`. `--mjx-only` runs the MJX side alone.
 
     python benchmarks/insertion_backends.py docs/results/insertion_dev64/records.csv \
         --set 'insertion.opening="plug"' 'insertion.policy="spiking"' --out /tmp/backends.json
@@ -24,16 +24,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from insertion_search import impact_offsets  # noqa: E402
-
-from neurojax.experiments import closed_loop as trial  # noqa: E402
-from neurojax.experiments import env as E  # noqa: E402
-from neurojax.experiments import trials as cmd  # noqa: E402
-from robot import arm as rarm  # noqa: E402
-from robot import insertion as ins  # noqa: E402
-from robot import insertion_phase  # noqa: E402
-from robot.socketboard import SOCKETS  # noqa: E402
+from neurojax.experiments import closed_loop as trial
+from neurojax.experiments import env as E
+from neurojax.experiments import trials as cmd
+from neurojax.experiments.insertion_es import landing_cases
+from robot import arm as rarm
+from robot import insertion as ins
+from robot import insertion_phase
+from robot.socketboard import SOCKETS
 
 
 def landings(arm, cases):
@@ -68,9 +66,10 @@ def main(argv=None) -> None:
     ap.add_argument("--batch", type=int, default=8, help="MJX landings per device call (memory)")
     ap.add_argument("--n", type=int, default=None, help="only the first N landings")
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--mjx-only", action="store_true", help="skip the native searches (a setting's MJX side alone)")
     ap.add_argument("--traces", type=Path, help="also save each search's tip (m) and push (N) per step, both backends (.npz)")
     a = ap.parse_args(argv)
-    cases = impact_offsets(a.records)[:a.n]
+    cases = landing_cases(a.records)[:a.n]
     build = lambda b: cmd.build_env(cmd.TrialsConfig(backend=b, rig="cpu", time_limit_s=0.1, insertion_s=a.seconds,  # noqa: E731
                                                      overrides=cmd.Overrides.route(list(a.set))))[0]
     env_n, env_m = build("native"), build("mjx")
@@ -79,7 +78,7 @@ def main(argv=None) -> None:
     actor = trial.spiking_actor(env_n.arm.spec.insertion)
     t0 = time.perf_counter()
     nat = []
-    for (tg, _, seed), (s, o) in zip(cases, lands):
+    for (tg, _, seed), (s, o) in zip(cases, [] if a.mjx_only else lands):
         nat.append(insertion_phase.run_insertion(env_n.arm, s, o, SOCKETS.index(tg), a.seconds, np.random.default_rng(seed),
                                                  still, actor))
         print(f"native {len(nat)}/{len(cases)} searches, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
@@ -119,17 +118,19 @@ def main(argv=None) -> None:
                 "of_them_within_2_steps_of_one_without_contact": int(sum(
                     sum((r[3][max(j - 2, 0):j] < free).any() for j in k) for r, k in zip(rows, over)))}
     res = {"records": [str(p) for p in a.records], "set": a.set, "seconds": a.seconds, "landings": len(cases),
-           "native": {**summary([(r.inserted, r.time_s, r.peak_force_n, r.push) for r in nat]), "wall_s": t_nat},
-           "mjx": {**summary(mj), "wall_s": t_mjx, "compile_s": t_compile, "device": str(jax.devices()[0])},
-           "both": sum(r.inserted and m[0] for r, m in zip(nat, mj)),
-           "native_only": sum(r.inserted and not m[0] for r, m in zip(nat, mj)),
-           "mjx_only": sum(m[0] and not r.inserted for r, m in zip(nat, mj))}
+           "mjx": {**summary(mj), "wall_s": t_mjx, "compile_s": t_compile, "device": str(jax.devices()[0])}}
+    if nat:
+        res |= {"native": {**summary([(r.inserted, r.time_s, r.peak_force_n, r.push) for r in nat]), "wall_s": t_nat},
+                "both": sum(r.inserted and m[0] for r, m in zip(nat, mj)),
+                "native_only": sum(r.inserted and not m[0] for r, m in zip(nat, mj)),
+                "mjx_only": sum(m[0] and not r.inserted for r, m in zip(nat, mj))}
     if a.traces:
         steps = search.shape[1]
         pad = lambda x: np.concatenate([x, np.full((steps - len(x), *x.shape[1:]), np.nan)])  # noqa: E731
         n = [len(m[3]) for m in mj]
-        np.savez_compressed(a.traces, target=np.array([c[0] for c in cases]),
-                            native_tip=np.stack([pad(r.tip) for r in nat]), native_push=np.stack([pad(r.push) for r in nat]),
+        native = dict(native_tip=np.stack([pad(r.tip) for r in nat]),
+                      native_push=np.stack([pad(r.push) for r in nat])) if nat else {}
+        np.savez_compressed(a.traces, target=np.array([c[0] for c in cases]), **native,
                             mjx_tip=np.stack([pad(tip[i, :k]) for i, k in enumerate(n)]),
                             mjx_push=np.stack([pad(m[3]) for m in mj]))
     print(json.dumps(res, indent=1))

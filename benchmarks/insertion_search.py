@@ -12,7 +12,6 @@ JSON line per setting to `--out`. Native MuJoCo, no vibration, `insertion.openin
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import time
 from pathlib import Path
@@ -20,24 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from neurojax.experiments.closed_loop import spiking_actor
-from neurojax.experiments.seeds import is_evaluation
+from neurojax.experiments.insertion_es import landing_cases
 from robot import arm as rarm
 from robot import insertion_phase
 from robot.socketboard import SOCKETS
-
-
-def impact_offsets(paths: list[Path]) -> list[tuple[str, np.ndarray, int]]:
-    """(target, offset of the first contact from the target's centre in m, seed) of each servo success."""
-    out = []
-    for p in paths:
-        for r in csv.DictReader(open(p)):
-            if r["success"].lower() != "true":
-                continue
-            seed = int(r["seed"])
-            if is_evaluation(seed):
-                raise SystemExit(f"{p}: seed {seed} is an evaluation seed; choose settings on development seeds only")
-            out.append((r["target"], np.array([float(r["contact_x_mm"]), float(r["contact_y_mm"])]) * 1e-3, seed))
-    return out
 
 
 def run_variant(overrides: list[str], cases, seconds: float) -> dict:
@@ -75,7 +60,7 @@ def main() -> None:
     ap.add_argument("--limit", type=int, default=0, help="use only the first N servo successes (0: all)")
     ap.add_argument("--out", type=Path, default=None, help="append one JSON line per variant here")
     a = ap.parse_args()
-    cases = impact_offsets(a.records)
+    cases = landing_cases(a.records)
     cases = cases[:a.limit] if a.limit else cases
     for v in a.variant or [""]:
         t0 = time.perf_counter()

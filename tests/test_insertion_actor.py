@@ -157,3 +157,65 @@ def test_cli_trains_an_actor_and_costs_it_on_loihi(tmp_path):
     s = json.loads((tmp_path / "loihi" / "summary.json").read_text())
     assert s["neurons"] == 8 + 8 + w.model.n_out and s["cores"] == 3
     assert s["synapses"] == 8 * w.model.n_in + 8 * 8 + w.model.n_out * 8
+
+
+def test_es_gradient_points_to_the_better_member_of_each_pair():
+    from neurojax.experiments import insertion_es as ES
+    es = T.ESConfig(pairs=3, sigma=0.1)
+    eps = {"w": jnp.eye(3, dtype=jnp.float32)}                  # pair i perturbs weight i alone
+    fitness = jnp.asarray([5.0, 1.0, 2.0, 0.0, 3.0, 4.0])      # + then -: pair 0's + wins, pairs 1 and 2's - win
+    g = np.asarray(ES.es_gradient(es, fitness, eps, {"w": jnp.float32(2.0)})["w"])
+    assert g[0] < 0 < g[1] and g[2] > 0                         # the descent -g goes toward each pair's winner
+    np.testing.assert_allclose(-g, np.array([1.0, -0.4, -0.4]) / (2 * 3 * 0.1) * 2.0, rtol=1e-6)
+    swapped = ES.es_gradient(es, jnp.concatenate([fitness[3:], fitness[:3]]), eps, {"w": jnp.float32(2.0)})["w"]
+    np.testing.assert_allclose(swapped, -g, rtol=1e-6)
+    r = ES.reward(T.ESConfig(horizon_s=10.0, time_weight=0.3, force_weight=1.0), 10.0,
+                  ES.Scores(jnp.asarray([True, True, False]), jnp.asarray([5.0, 2.0, 10.0]), jnp.asarray([3.0, 12.0, 1.0]),
+                            jnp.asarray([False, False, False])))
+    np.testing.assert_allclose(r, [1 - 0.15, 1 - 0.06 - 1.0, -0.3], rtol=1e-6)
+
+
+def test_es_checkpoint_round_trips_and_cases_refuse_evaluation_seeds(tmp_path):
+    from neurojax.experiments import insertion_es as ES
+    es = T.ESConfig()
+    p = ia.init_params(ia.ActorConfig(hidden=(4, 4)), jax.random.PRNGKey(0))
+    st = ES.initial_state(p, es)
+    st = {**st, "generation": 3, "best_reward": 0.5, "history": [{"generation": 1, "mean_time_s": None, "inserted": 2}]}
+    ES.save_checkpoint(tmp_path / "c.msgpack", st)
+    back = ES.load_checkpoint(tmp_path / "c.msgpack", ES.initial_state(p, es))
+    assert back["generation"] == 3 and back["best_reward"] == 0.5 and back["history"] == st["history"]
+    assert all(np.array_equal(a, b) for a, b in zip(jax.tree.leaves(st["opt"]), jax.tree.leaves(back["opt"])))
+    rows = [dict(seed=5, target="hdmi", success="true", contact_x_mm=-23.0, contact_y_mm=20.0),
+            dict(seed=6, target="usb", success="false", contact_x_mm=0.0, contact_y_mm=0.0)]
+    cases = ES.landing_cases([_records(tmp_path / "r.csv", rows)])
+    assert [(c[0], c[2]) for c in cases] == [("hdmi", 5)] and np.allclose(cases[0][1], [-0.023, 0.02])
+    rows[0]["seed"] = 1_000_001
+    with pytest.raises(ValueError, match="evaluation seed"):
+        ES.landing_cases([_records(tmp_path / "e.csv", rows)])
+
+
+def test_cli_es_options_need_mjx_and_a_checkpoint(tmp_path):
+    from neurojax import cli
+    rec = _records(tmp_path / "r.csv", [dict(seed=7, target="usb", success="true", contact_x_mm=27.0, contact_y_mm=-18.0)])
+    out = tmp_path / "a.npz"
+    assert cli.main(["train-insertion-actor", str(rec), "--out", str(out), "--resume"]) == 2       # without --mjx
+    assert cli.main(["train-insertion-actor", str(rec), "--out", str(out), "--mjx", "--resume"]) == 2  # no checkpoint
+    assert not out.exists()
+
+
+@pytest.mark.gpu
+def test_es_fine_tune_on_mjx_episodes_from_the_cli(tmp_path):
+    """Two generations of the MJX fine-tune from the shipped actor write weights, a checkpoint, and resume."""
+    from neurojax import cli
+    rec = _records(tmp_path / "r.csv", [dict(seed=7, target="ethernet", success="true", contact_x_mm=27.0,
+                                             contact_y_mm=19.5)])
+    out = tmp_path / "a.npz"
+    args = ["train-insertion-actor", str(rec), "--mjx", "--out", str(out), "--set", 'insertion.opening="plug"',
+            "es.pairs=1", "es.horizon_s=0.2"]
+    assert cli.main([*args, "es.generations=1"]) == 0
+    w = ia.load_weights(out)
+    assert w.meta["generations_done"] == 1 and len(w.meta["history"]) == 1 and w.meta["landings"] == 1
+    assert cli.main([*args, "es.generations=2"]) == 2                      # the checkpoint is there: --resume
+    assert cli.main([*args, "es.generations=2", "--resume"]) == 0
+    w = ia.load_weights(out)
+    assert w.meta["generations_done"] == 2 and [h["generation"] for h in w.meta["history"]] == [1, 2]

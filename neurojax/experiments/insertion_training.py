@@ -60,10 +60,24 @@ class TrainConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class ESConfig:
+    """The fine-tune on MJX insertion episodes ([es] of configs/insertion_actor.toml; experiments/insertion_es.py)."""
+    seed: int = dataclasses.field(default=0, metadata=rng(0, 999_999))
+    generations: int = dataclasses.field(default=20, metadata=rng(1, 100_000))
+    pairs: int = dataclasses.field(default=16, metadata=rng(1, 4096))          # antithetic pairs per generation
+    sigma: float = dataclasses.field(default=0.1, metadata=rng(1e-4, 10.0))     # perturbation std / array RMS
+    lr: float = dataclasses.field(default=0.01, metadata=rng(0.0, 1.0))        # Adam
+    horizon_s: float = dataclasses.field(default=10.0, metadata=rng(0.1, 600.0))
+    time_weight: float = dataclasses.field(default=0.3, metadata=rng(0.0, 100.0))
+    force_weight: float = dataclasses.field(default=1.0, metadata=rng(0.0, 100.0))
+
+
+@dataclasses.dataclass(frozen=True)
 class InsertionActorConfig:
     """configs/insertion_actor.toml."""
     model: ia.ActorConfig = dataclasses.field(default_factory=ia.ActorConfig)
     train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
+    es: ESConfig = dataclasses.field(default_factory=ESConfig)
 
 
 def load_config(path: str | Path | None = None, overrides=()) -> InsertionActorConfig:

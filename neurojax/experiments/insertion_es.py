@@ -186,7 +186,7 @@ def train(arm: rarm.Arm, model: ia.ActorConfig, es: ESConfig, params: dict, land
         state = {**state, "params": optax.apply_updates(state["params"], upd), "opt": opt_state, "generation": g + 1,
                  "history": [*state["history"], row]}
         log(f"generation {g + 1}/{es.generations}: centre inserted {row['inserted']}/{row['landings']}, "
-            f"mean time {row['mean_time_s'] or float('nan'):.1f} s, above {max_force:g} N {row['above_max_force']}, "
+            f"mean time {float('nan') if row['mean_time_s'] is None else row['mean_time_s']:.1f} s, above {max_force:g} N {row['above_max_force']}, "
             f"reward {row['centre_reward']:.3f} (members {row['members_mean_reward']:.3f}, best "
             f"{row['members_best_reward']:.3f}), {row['seconds']:.0f} s")
         if checkpoint:

@@ -47,9 +47,6 @@ class InsertionConfig:
     # m: the tip target never leads the tip by more than this in xy (0: unbounded), so a plug caught on
     # an edge is not wound up against it and does not snap free with a force spike
     max_lead: float = dataclasses.field(default=0.002, metadata=rng(0.0, 0.05))
-    # N: a push below this above the holes is a lost contact (the plug slid off a rim): the target's z
-    # goes up to the tip's, so the arm's press does not throw the plug down onto the top (0: off)
-    lift_force: float = dataclasses.field(default=0.0, metadata=rng(0.0, 1000.0))
     insert_depth: float = dataclasses.field(default=0.005, metadata=rng(0.0, 0.1))   # m below z = 0: inserted
     # the policy after contact: "classical" (search_action) or "spiking" (the trained population actor,
     # neurojax.paper.insertion_actor, weights `actor_weights`; "" = the shipped ones); both under `reflexes`
@@ -182,8 +179,7 @@ def reflexes(cfg: InsertionConfig, v, tip, push, x_des, dt: float):
 
     The target's xy stays within `max_lead` of the tip's; once the tip is `engage_depth` below the
     surface (entering a hole) xy holds and, while the push is under `target_force`, the target descends
-    at `speed_z`; xy holds too while the push is under `lift_force` (a lost contact: the plug may be
-    dropping into a hole); once the push exceeds `max_force` the target rises at least to the tip's height.
+    at `speed_z`; once the push exceeds `max_force` the target rises at least to the tip's height.
     """
     xp = _xp(v, tip, push, x_des)
     v = xp.asarray(v) if xp is jnp else np.array(v, float)
@@ -195,26 +191,10 @@ def reflexes(cfg: InsertionConfig, v, tip, push, x_des, dt: float):
         over = d > cfg.max_lead
         vxy = vxy - xp.where(over, lead * (1 - cfg.max_lead / xp.where(over, d, 1.0)) / dt, 0.0)
     deep = tip[2] < -cfg.engage_depth
-    lost = (push < cfg.lift_force) if cfg.lift_force > 0 else False
-    vxy = xp.where(deep | lost, 0.0, vxy)
+    vxy = xp.where(deep, 0.0, vxy)
     vz = xp.where(deep & (push < cfg.target_force), xp.minimum(vz, -cfg.speed_z), vz)
     vz = xp.where(push > cfg.max_force, xp.maximum(cfg.speed_z, (tip[2] - x_des[2]) / dt), vz)
     return xp.stack([vxy[0], vxy[1], xp.asarray(vz, vxy.dtype)])
-
-
-def lift(cfg: InsertionConfig, tip, push, x_des):
-    """The tip target x_des (f[3]) with its z raised to the tip's once the contact is lost above the holes.
-
-    Lost: the step's push under `lift_force` while the tip is not yet `engage_depth` down a hole. The
-    target's position moves, not its velocity: a velocity jump would reach the arm as feedforward.
-    """
-    xp = _xp(tip, push, x_des)
-    tip, x_des = xp.asarray(tip), xp.asarray(x_des)
-    if cfg.lift_force <= 0:
-        return x_des
-    lost = (push < cfg.lift_force) & (tip[2] > -cfg.engage_depth)
-    z = xp.where(lost, xp.maximum(x_des[2], tip[2]), x_des[2])
-    return xp.stack([x_des[0], x_des[1], xp.asarray(z, x_des.dtype)])
 
 
 def inserted(cfg: InsertionConfig, hole, tip):

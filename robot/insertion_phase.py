@@ -2,7 +2,6 @@
 until the plug is in the target's hole or the time is up (docs/robot.md "Insertion")."""
 from __future__ import annotations
 
-import dataclasses
 from typing import Callable, NamedTuple
 
 import numpy as np
@@ -33,8 +32,7 @@ def run_insertion(arm: rarm.Arm, state: rarm.ArmState, obs: rarm.ArmObs, target:
     Args: target: socket index (SOCKETS order) whose hole counts; rng: the gaussian search points'
     generator; forces(k): vibration forces f[n_sub, 3] of the k-th search step; actor: a policy in
     place of the classical search (e.g. the spiking actor), given the tip target's xy offset from the
-    impact point (mm), the push (N) and the target, run under `insertion.reflexes`. Each step's target first
-    goes through `insertion.lift` (a lost contact raises it to the tip). The force limit is
+    impact point (mm), the push (N) and the target, run under `insertion.reflexes`. The force limit is
     the search's: the approach's impact (contact step and the first search step, while the servo's
     momentum decays) is reported apart, as `impact_force_n`.
     """
@@ -52,7 +50,6 @@ def run_insertion(arm: rarm.Arm, state: rarm.ArmState, obs: rarm.ArmObs, target:
     for k in range(int(round(seconds / dt))):
         if ins.inserted(cfg, hole, obs.tip_pos):
             return result(True, k * dt, False)
-        state = dataclasses.replace(state, x_des=ins.lift(cfg, obs.tip_pos, obs.push_max, state.x_des))
         if actor is None:
             v = ins.search_action(cfg, search, obs.tip_pos, obs.push_max, state.x_des, k * dt, dt)
         else:

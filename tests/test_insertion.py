@@ -146,21 +146,6 @@ def test_search_action_force_rules():
     assert np.allclose(spiral.points[0], [0.01, 0.02]) and steps[5:].max() < 1.5 * 0.0005
 
 
-def test_lift_raises_the_target_to_the_tip_only_on_a_lost_contact_above_the_holes():
-    c = ins.InsertionConfig(enabled=True, lift_force=0.5)
-    x_des = np.array([0.01, 0.02, -0.001])
-    up = ins.lift(c, np.array([0.0, 0.0, 0.0008]), 0.1, x_des)
-    assert np.array_equal(up, [0.01, 0.02, 0.0008])                          # lost above the top: z to the tip
-    assert np.array_equal(ins.lift(c, np.array([0.0, 0.0, 0.0008]), 2.0, x_des), x_des)   # pressing: kept
-    assert np.array_equal(ins.lift(c, np.array([0.0, 0.0, -0.002]), 0.1, x_des), x_des)  # down a hole: kept
-    assert np.array_equal(ins.lift(c, np.array([0.0, 0.0, -0.002]), 0.1, x_des + [0, 0, 0.004]),
-                          x_des + [0, 0, 0.004])                             # never lowered
-    assert np.array_equal(ins.lift(ins.InsertionConfig(enabled=True), np.zeros(3), 0.0, x_des), x_des)  # 0: off
-    import jax.numpy as jnp
-    f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
-    np.testing.assert_allclose(np.asarray(ins.lift(c, f32([0, 0, 0.0008]), f32(0.1), f32(x_des))), up, atol=1e-7)
-
-
 def test_mjx_compiles_the_holed_model():
     """The holed model is MJX-supported (boxes, planes, capsules) and MJX kinematics agree at home."""
     import jax.numpy as jnp

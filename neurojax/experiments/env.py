@@ -270,11 +270,9 @@ def step(env: Env, state: EnvState) -> EnvState:
         k = t - sr.t0 - 1
         finish = sr.on & (ins.inserted(cfg, hole, state.out.tip) | (k >= env.search_steps))
         searching = sr.on & ~finish
-        lifted = state._replace(arm=dataclasses.replace(
-            state.arm, x_des=ins.lift(cfg, state.out.tip, state.out.push, state.arm.x_des)))
-        v = search_velocity(env, lifted, k)
+        v = search_velocity(env, state, k)
         command = jax.tree.map(lambda a, b: jnp.where(searching, a, b),
-                               rarm.velocity_command(arm, lifted.arm, v), command)
+                               rarm.velocity_command(arm, state.arm, v), command)
         if not cfg.vibrate:
             forces = jnp.where(searching, 0.0, forces)
         over = state.done | finish

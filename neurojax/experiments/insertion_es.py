@@ -13,7 +13,6 @@ scored too; the best centre is kept. Config: [es] of configs/insertion_actor.tom
 from __future__ import annotations
 
 import csv
-import dataclasses
 import time
 from pathlib import Path
 from typing import Callable, NamedTuple
@@ -90,8 +89,8 @@ def landings(arm: rarm.Arm, cases) -> Landings:
 
 def episode(arm: rarm.Arm, model: ia.ActorConfig, horizon_s: float, params: dict, land: Landings) -> Scores:
     """One search of the float actor `params` from one landing (unbatched `land`), on the MJX arm `arm`, under
-    `insertion.lift` and `insertion.reflexes` as in the closed loop; stops once inserted (checked before each
-    step, as the native loop does)."""
+    `insertion.reflexes` as in the closed loop; stops once inserted (checked before each step, as the native
+    loop does)."""
     cfg, dt = arm.spec.insertion, arm.spec.control_dt
     still = jnp.zeros((arm.spec.n_substeps, 3), jnp.float32)
     centre = land.tip[:2]
@@ -101,10 +100,9 @@ def episode(arm: rarm.Arm, model: ia.ActorConfig, horizon_s: float, params: dict
         now = ins.inserted(cfg, land.hole, tip)
         t_in = jnp.where(now & ~done, k, t_in)
         done = done | now | s.bad
-        x_des = ins.lift(cfg, tip, push, s.x_des)
-        v = ia.act(model, params, (x_des[:2] - centre) * 1e3, push, land.target) * 1e-3
-        v = ins.reflexes(cfg, v.astype(tip.dtype), tip, push, x_des, dt)
-        s2, o = rarm.step_mjx_velocity(arm, dataclasses.replace(s, x_des=x_des), v, still)
+        v = ia.act(model, params, (s.x_des[:2] - centre) * 1e3, push, land.target) * 1e-3
+        v = ins.reflexes(cfg, v.astype(tip.dtype), tip, push, s.x_des, dt)
+        s2, o = rarm.step_mjx_velocity(arm, s, v, still)
         keep = lambda a, b: jax.tree.map(lambda x, y: jnp.where(done, x, y), a, b)  # noqa: E731
         peak = jnp.where(done | (k == 0), peak, jnp.maximum(peak, jnp.nan_to_num(o.push_max)))
         return (keep(s, s2), keep(tip, o.tip_pos), keep(push, o.push_max), done, t_in, peak), None

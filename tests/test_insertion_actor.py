@@ -192,6 +192,20 @@ def test_es_checkpoint_round_trips_and_cases_refuse_evaluation_seeds(tmp_path):
     rows[0]["seed"] = 1_000_001
     with pytest.raises(ValueError, match="evaluation seed"):
         ES.landing_cases([_records(tmp_path / "e.csv", rows)])
+    with pytest.raises(ConfigError, match="es.arrays"):
+        T.load_config(overrides=['es.arrays=["w4"]'])
+
+
+def test_es_members_perturb_only_the_named_arrays():
+    from neurojax.experiments import insertion_es as ES
+    es = T.ESConfig(pairs=2, arrays=("dec_b",))
+    p = ia.init_params(ia.ActorConfig(hidden=(4, 4)), jax.random.PRNGKey(0))
+    _, members = ES.population_scores(None, ia.ActorConfig(hidden=(4, 4)), es)
+    pop, eps = members(p, ES._scales(p), jax.random.PRNGKey(1))
+    assert set(eps) == {"dec_b"} and pop["w1"].shape == (5,) + p["w1"].shape
+    assert all(np.array_equal(pop["w1"][i], p["w1"]) for i in range(5))
+    np.testing.assert_allclose(pop["dec_b"][1] + pop["dec_b"][3], 2 * p["dec_b"], atol=1e-6)  # antithetic
+    assert np.array_equal(pop["dec_b"][0], p["dec_b"]) and not np.array_equal(pop["dec_b"][1], p["dec_b"])
 
 
 def test_cli_es_options_need_mjx_and_a_checkpoint(tmp_path):

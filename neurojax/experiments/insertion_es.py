@@ -4,9 +4,9 @@ The kinematic model of `insertion_training` has no contact in it: a plug caught 
 the top or thrown onto it from an edge scores there as any other. Here every candidate actor searches in
 the physics: MJX insertion episodes from recorded landings (each servo success's first-contact point,
 the plug brought down natively as `benchmarks/insertion_search.py` does), every candidate on every
-landing in one vmapped program. Antithetic gaussian perturbations of the float params (the deployed
-integer network's function, `insertion_actor.act`; each weight array perturbed relative to its RMS)
-are scored by the mean episode reward, inserted - time_weight x time / horizon - force_weight x (a push
+landing in one vmapped program. Antithetic gaussian perturbations of the float params named in
+`es.arrays` (the deployed integer network's function, `insertion_actor.act`; each array perturbed
+relative to its RMS; by default the decoder alone, 33 numbers, which sets the search's speeds) are scored by the mean episode reward, inserted - time_weight x time / horizon - force_weight x (a push
 above `insertion.max_force`), ranks centred, and Adam steps on the estimate (OpenAI-ES). The centre is
 scored too; the best centre is kept. Config: [es] of configs/insertion_actor.toml.
 """
@@ -128,10 +128,12 @@ def _scales(params: dict) -> dict:
 def population_scores(arm: rarm.Arm, model: ia.ActorConfig, es: ESConfig) -> Callable:
     """(centre params, scales, key, landings) -> Scores [1 + 2 pairs, L]: the centre, then pairs of +-eps."""
     def members(centre, scales, key):
-        keys = jax.random.split(key, len(centre))
-        eps = {k: jax.random.normal(kk, (es.pairs,) + v.shape, v.dtype) for kk, (k, v) in zip(keys, centre.items())}
-        pm = {k: jnp.concatenate([jnp.zeros((1,) + v.shape, v.dtype), eps[k], -eps[k]]) for k, v in centre.items()}
-        return {k: centre[k] + es.sigma * scales[k] * pm[k] for k in centre}, eps
+        keys = jax.random.split(key, len(es.arrays))
+        eps = {k: jax.random.normal(kk, (es.pairs,) + centre[k].shape, centre[k].dtype) for kk, k in zip(keys, es.arrays)}
+        pm = {k: jnp.concatenate([jnp.zeros((1,) + e.shape[1:], e.dtype), e, -e]) for k, e in eps.items()}
+        n = 1 + 2 * es.pairs
+        return {k: centre[k] + es.sigma * scales[k] * pm[k] if k in pm else jnp.broadcast_to(v, (n,) + v.shape)
+                for k, v in centre.items()}, eps
 
     def run(centre, scales, key, land):
         pop, _ = members(centre, scales, key)
@@ -171,7 +173,7 @@ def train(arm: rarm.Arm, model: ia.ActorConfig, es: ESConfig, params: dict, land
         sc = jax.block_until_ready(run(state["params"], scales, key, land))
         r = reward(es, max_force, sc).mean(1)
         _, eps = members(state["params"], scales, key)
-        grad = es_gradient(es, r[1:], eps, scales)
+        grad = {k: jnp.zeros_like(v) for k, v in state["params"].items()} | es_gradient(es, r[1:], eps, scales)
         upd, opt_state = opt.update(grad, state["opt"], state["params"])
         c = jax.tree.map(lambda a: np.asarray(a[0]), sc)
         row = {"generation": g + 1, "centre_reward": float(r[0]), "members_mean_reward": float(r[1:].mean()),

@@ -70,6 +70,7 @@ class ESConfig:
     horizon_s: float = dataclasses.field(default=10.0, metadata=rng(0.1, 600.0))
     time_weight: float = dataclasses.field(default=0.3, metadata=rng(0.0, 100.0))
     force_weight: float = dataclasses.field(default=1.0, metadata=rng(0.0, 100.0))
+    arrays: tuple[str, ...] = ("dec_w", "dec_b")   # the params perturbed and stepped (of w1 w2 w3 dec_w dec_b)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,6 +87,10 @@ def load_config(path: str | Path | None = None, overrides=()) -> InsertionActorC
     cfg = nconfig.load(path, InsertionActorConfig, overrides)
     if len(cfg.model.hidden) != 2 or min(cfg.model.hidden) < 1:
         raise nconfig.ConfigError(f"{path}: model.hidden = {cfg.model.hidden} must be two positive layer sizes")
+    bad = sorted(set(cfg.es.arrays) - {*ia.LAYERS, "dec_w", "dec_b"})
+    if bad or not cfg.es.arrays:
+        raise nconfig.ConfigError(f"{path}: es.arrays = {list(cfg.es.arrays)} must name some of "
+                                  f"{[*ia.LAYERS, 'dec_w', 'dec_b']}")
     if cfg.train.push_high_n < cfg.train.push_low_n:
         raise nconfig.ConfigError(f"{path}: train.push_high_n must be >= train.push_low_n")
     return cfg

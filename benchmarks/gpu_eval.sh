@@ -33,7 +33,7 @@
 #              per-step tips and pushes in insertion_backends_1.npz; INS_VARIANTS="SET...;SET..." runs each
 #              setting's extra --set (the first on both backends, the rest on MJX alone), as _1, _2, ...;
 #              INS_RECORDS: other development records than insertion_dev64's; INS_MJX_ONLY=1: every setting on MJX alone
-#   es         neurojax train-insertion-actor --mjx on the landings of docs/results/insertion_dev64 (development
+#   es         neurojax train-insertion-actor --es --backend mjx on the landings of docs/results/insertion_dev64 (development
 #              seeds): the shipped actor fine-tuned by evolution strategies on MJX insertion episodes, [es] of
 #              configs/insertion_actor.toml plus ES_SET (extra --set values); es/insertion_actor.npz (the best
 #              centre after each generation, also copied to runs/es_insertion_actor.npz for the stages after it)
@@ -111,7 +111,7 @@ for stage in $STAGES; do
       mkdir -p "$W/es"
       t=$(left 15); [ "${ES_SECONDS:-0}" -gt 0 ] && [ "$ES_SECONDS" -lt "$t" ] && t=$ES_SECONDS
       /usr/bin/time -f "es wall %e s" timeout -k 10 $t python3 -m neurojax train-insertion-actor \
-        docs/results/insertion_dev64/records.csv --mjx --set 'insertion.opening="plug"' ${ES_SET:-} \
+        docs/results/insertion_dev64/records.csv --es --backend mjx --set 'insertion.opening="plug"' ${ES_SET:-} \
         --out "$W/es/insertion_actor.npz" > "$W/es.log" 2>&1
       mkdir -p runs && cp "$W/es/insertion_actor.npz" runs/es_insertion_actor.npz 2>/dev/null
       tail -30 "$W/es.log" ;;

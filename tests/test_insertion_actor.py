@@ -200,36 +200,54 @@ def test_es_members_perturb_only_the_named_arrays():
     from neurojax.experiments import insertion_es as ES
     es = T.ESConfig(pairs=2, arrays=("dec_b",))
     p = ia.init_params(ia.ActorConfig(hidden=(4, 4)), jax.random.PRNGKey(0))
-    _, members = ES.population_scores(None, ia.ActorConfig(hidden=(4, 4)), es)
-    pop, eps = members(p, ES._scales(p), jax.random.PRNGKey(1))
+    pop, eps = ES.members(es, p, ES._scales(p), jax.random.PRNGKey(1))
     assert set(eps) == {"dec_b"} and pop["w1"].shape == (5,) + p["w1"].shape
     assert all(np.array_equal(pop["w1"][i], p["w1"]) for i in range(5))
     np.testing.assert_allclose(pop["dec_b"][1] + pop["dec_b"][3], 2 * p["dec_b"], atol=1e-6)  # antithetic
     assert np.array_equal(pop["dec_b"][0], p["dec_b"]) and not np.array_equal(pop["dec_b"][1], p["dec_b"])
 
 
-def test_cli_es_options_need_mjx_and_a_checkpoint(tmp_path):
+def test_cli_es_options_need_es_and_a_checkpoint(tmp_path):
     from neurojax import cli
     rec = _records(tmp_path / "r.csv", [dict(seed=7, target="usb", success="true", contact_x_mm=27.0, contact_y_mm=-18.0)])
     out = tmp_path / "a.npz"
-    assert cli.main(["train-insertion-actor", str(rec), "--out", str(out), "--resume"]) == 2       # without --mjx
-    assert cli.main(["train-insertion-actor", str(rec), "--out", str(out), "--mjx", "--resume"]) == 2  # no checkpoint
+    assert cli.main(["train-insertion-actor", str(rec), "--out", str(out), "--resume"]) == 2       # without --es
+    assert cli.main(["train-insertion-actor", str(rec), "--out", str(out), "--es", "--resume"]) == 2  # no checkpoint
     assert not out.exists()
 
 
-@pytest.mark.gpu
-def test_es_fine_tune_on_mjx_episodes_from_the_cli(tmp_path):
-    """Two generations of the MJX fine-tune from the shipped actor write weights, a checkpoint, and resume."""
+def test_cli_es_fine_tune_on_native_episodes_writes_weights_and_resumes(tmp_path):
+    """Two generations of the fine-tune on native episodes from the shipped actor: weights, checkpoint, resume."""
     from neurojax import cli
     rec = _records(tmp_path / "r.csv", [dict(seed=7, target="ethernet", success="true", contact_x_mm=27.0,
                                              contact_y_mm=19.5)])
     out = tmp_path / "a.npz"
-    args = ["train-insertion-actor", str(rec), "--mjx", "--out", str(out), "--set", 'insertion.opening="plug"',
-            "es.pairs=1", "es.horizon_s=0.2"]
+    args = ["train-insertion-actor", str(rec), "--es", "--backend", "native", "--out", str(out), "--set",
+            'insertion.opening="plug"', "es.pairs=1", "es.horizon_s=0.2"]
     assert cli.main([*args, "es.generations=1"]) == 0
     w = ia.load_weights(out)
-    assert w.meta["generations_done"] == 1 and len(w.meta["history"]) == 1 and w.meta["landings"] == 1
+    assert w.meta["generations_done"] == 1 and w.meta["landings"] == 1 and w.meta["backend"] == "native"
+    assert not np.array_equal(w.dec_b, ia.load_weights().dec_b) or w.meta["history"][0]["generation"] == 1
     assert cli.main([*args, "es.generations=2"]) == 2                      # the checkpoint is there: --resume
     assert cli.main([*args, "es.generations=2", "--resume"]) == 0
     w = ia.load_weights(out)
     assert w.meta["generations_done"] == 2 and [h["generation"] for h in w.meta["history"]] == [1, 2]
+
+
+@pytest.mark.gpu
+def test_es_scores_the_same_search_on_mjx_as_the_native_loop():
+    """One generation's candidates on MJX episodes and on the native loop from the same landing: same shapes,
+    and the centre (the shipped actor) inserts on both from 2 mm off the Ethernet hole."""
+    from neurojax.experiments import insertion_es as ES
+    cfg = T.load_config(overrides=["es.pairs=1", "es.horizon_s=4.0"])
+    sets = ["insertion.enabled=true", 'insertion.opening="plug"']
+    arm_n = A.make_arm(A.load_config(overrides=sets))
+    arm_m = A.make_arm(A.load_config(overrides=[*sets, 'backend="mjx"']))
+    hole = np.asarray(arm_n.spec.holes[SOCKETS.index("ethernet")])
+    native, land = ES.landings(arm_n, [("ethernet", hole[:2] + [0.002, 0.0], 424242)])
+    p = ia.float_params(ia.load_weights())
+    key = jax.random.PRNGKey(0)
+    m = ES.mjx_scores(arm_m, cfg.model, cfg.es)(p, ES._scales(p), key, land)
+    n = ES.native_scores(arm_n, cfg.model, cfg.es, native)(p, ES._scales(p), key, land)
+    assert m.inserted.shape == n.inserted.shape == (3, 1)
+    assert bool(m.inserted[0, 0]) and bool(n.inserted[0, 0]) and not bool(m.bad.any())

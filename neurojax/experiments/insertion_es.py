@@ -67,24 +67,24 @@ def landing_cases(paths) -> list[tuple[str, np.ndarray, int]]:
     return out
 
 
-def landings(arm: rarm.Arm, cases) -> Landings:
+def landings(arm: rarm.Arm, cases) -> tuple[list, Landings]:
     """Native landings of `cases` (target name, contact xy m, seed), as `benchmarks/insertion_search.py` makes
-    them (reset from the seed, straight down at 5 mm/s onto the contact point), cast to MJX dtypes."""
+    them (reset from the seed, straight down at 5 mm/s onto the contact point): the native (state, obs) of
+    each and the batch of them cast to MJX dtypes."""
     still = lambda k: np.zeros((arm.spec.n_substeps, 3))  # noqa: E731
-    states, tips, pushes = [], [], []
+    native = []
     for _, xy, seed in cases:
         s, o = insertion_phase.descend_to_contact(arm, rarm.reset(arm, np.random.default_rng(seed)), xy, 0.005,
                                                   3000, still)
         if not bool(o.contact):
             raise ValueError(f"landing of seed {seed} at {np.round(np.asarray(xy) * 1e3, 1)} mm made no contact")
-        states.append(s)
-        tips.append(o.tip_pos)
-        pushes.append(float(o.push_max))
+        native.append((s, o))
     cast = lambda *a: jnp.asarray(np.stack(a), jnp.float32 if np.asarray(a[0]).dtype.kind == "f" else None)  # noqa: E731
     idx = np.array([SOCKETS.index(c[0]) for c in cases], np.int32)
-    return Landings(jax.tree.map(cast, *states), jnp.asarray(np.stack(tips), jnp.float32),
-                    jnp.asarray(pushes, jnp.float32), jnp.asarray(idx),
-                    jnp.asarray(np.asarray(arm.spec.holes, np.float32)[idx]))
+    return native, Landings(jax.tree.map(cast, *[s for s, _ in native]),
+                            jnp.asarray(np.stack([o.tip_pos for _, o in native]), jnp.float32),
+                            jnp.asarray([float(o.push_max) for _, o in native], jnp.float32), jnp.asarray(idx),
+                            jnp.asarray(np.asarray(arm.spec.holes, np.float32)[idx]))
 
 
 def episode(arm: rarm.Arm, model: ia.ActorConfig, horizon_s: float, params: dict, land: Landings) -> Scores:
@@ -125,21 +125,48 @@ def _scales(params: dict) -> dict:
     return {k: jnp.where(r > 0, r, 1.0) for k, r in ((k, jnp.sqrt(jnp.mean(jnp.square(v)))) for k, v in params.items())}
 
 
-def population_scores(arm: rarm.Arm, model: ia.ActorConfig, es: ESConfig) -> Callable:
-    """(centre params, scales, key, landings) -> Scores [1 + 2 pairs, L]: the centre, then pairs of +-eps."""
-    def members(centre, scales, key):
-        keys = jax.random.split(key, len(es.arrays))
-        eps = {k: jax.random.normal(kk, (es.pairs,) + centre[k].shape, centre[k].dtype) for kk, k in zip(keys, es.arrays)}
-        pm = {k: jnp.concatenate([jnp.zeros((1,) + e.shape[1:], e.dtype), e, -e]) for k, e in eps.items()}
-        n = 1 + 2 * es.pairs
-        return {k: centre[k] + es.sigma * scales[k] * pm[k] if k in pm else jnp.broadcast_to(v, (n,) + v.shape)
-                for k, v in centre.items()}, eps
+def members(es: ESConfig, centre: dict, scales: dict, key) -> tuple[dict, dict]:
+    """The generation's candidates, params with a leading axis of 1 + 2 pairs (the centre, then + eps and - eps
+    of each pair, on the arrays of `es.arrays`), and the perturbations eps {name: [pairs, ...]}."""
+    keys = jax.random.split(key, len(es.arrays))
+    eps = {k: jax.random.normal(kk, (es.pairs,) + centre[k].shape, centre[k].dtype) for kk, k in zip(keys, es.arrays)}
+    pm = {k: jnp.concatenate([jnp.zeros((1,) + e.shape[1:], e.dtype), e, -e]) for k, e in eps.items()}
+    n = 1 + 2 * es.pairs
+    return {k: centre[k] + es.sigma * scales[k] * pm[k] if k in pm else jnp.broadcast_to(v, (n,) + v.shape)
+            for k, v in centre.items()}, eps
 
+
+def mjx_scores(arm: rarm.Arm, model: ia.ActorConfig, es: ESConfig) -> Callable:
+    """(centre params, scales, key, landings) -> Scores [1 + 2 pairs, L], every candidate on every landing in one
+    jitted MJX program (`arm`: an MJX arm)."""
     def run(centre, scales, key, land):
-        pop, _ = members(centre, scales, key)
+        pop, _ = members(es, centre, scales, key)
         one = lambda p: jax.vmap(lambda lnd: episode(arm, model, es.horizon_s, p, lnd))(land)  # noqa: E731
         return jax.vmap(one)(pop)
-    return jax.jit(run), members
+    return jax.jit(run)
+
+
+def native_scores(arm: rarm.Arm, model: ia.ActorConfig, es: ESConfig, native: list) -> Callable:
+    """`mjx_scores` on the native backend (`arm`: a native arm): each candidate's float actor searches from each
+    native landing of `native` ((state, obs) pairs) in the host loop, `insertion_phase.run_insertion`."""
+    act = jax.jit(lambda p, d, f, t: ia.act(model, p, d, f, t))
+    still = lambda k: np.zeros((arm.spec.n_substeps, 3))  # noqa: E731
+
+    def run(centre, scales, key, land):
+        pop, _ = members(es, centre, scales, key)
+        rows = []
+        for m in range(1 + 2 * es.pairs):
+            p = {k: v[m] for k, v in pop.items()}
+            actor = lambda d, f, t: np.asarray(act(p, jnp.asarray(d, jnp.float32), jnp.float32(f), jnp.int32(t)),  # noqa: E731
+                                               np.float64) * 1e-3
+            for (s, o), tg in zip(native, np.asarray(land.target)):
+                r = insertion_phase.run_insertion(arm, s, o, int(tg), es.horizon_s, np.random.default_rng(0), still,
+                                                  actor)
+                rows.append((r.inserted, r.time_s if r.inserted else es.horizon_s, r.peak_force_n, r.bad))
+        a = np.array(rows, np.float64).reshape(1 + 2 * es.pairs, len(native), 4)
+        return Scores(jnp.asarray(a[..., 0] > 0), jnp.asarray(a[..., 1], jnp.float32), jnp.asarray(a[..., 2], jnp.float32),
+                      jnp.asarray(a[..., 3] > 0))
+    return run
 
 
 def es_gradient(es: ESConfig, fitness: jax.Array, eps: dict, scales: dict) -> dict:
@@ -157,22 +184,21 @@ def initial_state(params: dict, es: ESConfig) -> dict:
             "best": params, "best_reward": -np.inf}
 
 
-def train(arm: rarm.Arm, model: ia.ActorConfig, es: ESConfig, params: dict, land: Landings, state: dict | None = None,
+def train(run: Callable, max_force: float, es: ESConfig, params: dict, land: Landings, state: dict | None = None,
           log: Callable[[str], None] = print, checkpoint: Callable[[dict], None] | None = None) -> dict:
-    """`es.generations` of OpenAI-ES from `params` (or from `state`, a checkpoint of this function). Returns the
-    final state: centre params, Adam state, generation, history rows, best centre and its reward."""
+    """`es.generations` of OpenAI-ES from `params` (or from `state`, a checkpoint of this function), candidates
+    scored by `run` (`mjx_scores` or `native_scores`). Returns the final state: centre params, Adam state,
+    generation, history rows, best centre and its reward."""
     scales = _scales(params)
     opt = optax.adam(es.lr)
-    run, members = population_scores(arm, model, es)
     state = state or initial_state(params, es)
-    max_force = arm.spec.insertion.max_force
     t0 = time.perf_counter()
     while state["generation"] < es.generations:
         g = state["generation"]
         key = jax.random.fold_in(jax.random.PRNGKey(es.seed), g)
         sc = jax.block_until_ready(run(state["params"], scales, key, land))
         r = reward(es, max_force, sc).mean(1)
-        _, eps = members(state["params"], scales, key)
+        _, eps = members(es, state["params"], scales, key)
         grad = {k: jnp.zeros_like(v) for k, v in state["params"].items()} | es_gradient(es, r[1:], eps, scales)
         upd, opt_state = opt.update(grad, state["opt"], state["params"])
         c = jax.tree.map(lambda a: np.asarray(a[0]), sc)

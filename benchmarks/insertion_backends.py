@@ -27,18 +27,11 @@ import numpy as np
 from neurojax.experiments import closed_loop as trial
 from neurojax.experiments import env as E
 from neurojax.experiments import trials as cmd
-from neurojax.experiments.insertion_es import landing_cases
+from neurojax.experiments.insertion_es import landing_cases, landings
 from robot import arm as rarm
 from robot import insertion as ins
 from robot import insertion_phase
 from robot.socketboard import SOCKETS
-
-
-def landings(arm, cases):
-    """The native landing (state, obs) of each case."""
-    still = lambda k: np.zeros((arm.spec.n_substeps, 3))  # noqa: E731
-    return [insertion_phase.descend_to_contact(arm, rarm.reset(arm, np.random.default_rng(seed)), xy, 0.005, 3000, still)
-            for _, xy, seed in cases]
 
 
 def mjx_states(env, cases, lands):
@@ -73,7 +66,7 @@ def main(argv=None) -> None:
     build = lambda b: cmd.build_env(cmd.TrialsConfig(backend=b, rig="cpu", time_limit_s=0.1, insertion_s=a.seconds,  # noqa: E731
                                                      overrides=cmd.Overrides.route(list(a.set))))[0]
     env_n, env_m = build("native"), build("mjx")
-    lands = landings(env_n.arm, cases)
+    lands = landings(env_n.arm, cases)[0]
     still = lambda k: np.zeros((env_n.arm.spec.n_substeps, 3))  # noqa: E731
     actor = trial.spiking_actor(env_n.arm.spec.insertion)
     t0 = time.perf_counter()

@@ -43,7 +43,6 @@ def main(args) -> int:
     from neurojax.paper import insertion_actor as ia
     from robot import arm as rarm
     from robot import camera, socketboard
-
     from robot.world import ROBOT_SECTIONS
 
     for r in args.records:

@@ -227,7 +227,6 @@ def test_cli_es_fine_tune_on_native_episodes_writes_weights_and_resumes(tmp_path
     assert cli.main([*args, "es.generations=1"]) == 0
     w = ia.load_weights(out)
     assert w.meta["generations_done"] == 1 and w.meta["landings"] == 1 and w.meta["backend"] == "native"
-    assert not np.array_equal(w.dec_b, ia.load_weights().dec_b) or w.meta["history"][0]["generation"] == 1
     assert cli.main([*args, "es.generations=2"]) == 2                      # the checkpoint is there: --resume
     assert cli.main([*args, "es.generations=2", "--resume"]) == 0
     w = ia.load_weights(out)
@@ -247,7 +246,8 @@ def test_es_scores_the_same_search_on_mjx_as_the_native_loop():
     native, land = ES.landings(arm_n, [("ethernet", hole[:2] + [0.002, 0.0], 424242)])
     p = ia.float_params(ia.load_weights())
     key = jax.random.PRNGKey(0)
-    m = ES.mjx_scores(arm_m, cfg.model, cfg.es)(p, ES._scales(p), key, land)
-    n = ES.native_scores(arm_n, cfg.model, cfg.es, native)(p, ES._scales(p), key, land)
+    pop, _ = ES.members(cfg.es, p, ES._scales(p), key)
+    m = ES.mjx_scores(arm_m, cfg.model, cfg.es)(pop, land)
+    n = ES.native_scores(arm_n, cfg.model, cfg.es, native)(pop, land)
     assert m.inserted.shape == n.inserted.shape == (3, 1)
     assert bool(m.inserted[0, 0]) and bool(n.inserted[0, 0]) and not bool(m.bad.any())

@@ -122,7 +122,8 @@ def reward(es: ESConfig, max_force: float, sc: Scores):
 
 def _scales(params: dict) -> dict:
     """Each array's RMS (1 where it is all zero): perturbations and steps are relative to it."""
-    return {k: jnp.where(r > 0, r, 1.0) for k, r in ((k, jnp.sqrt(jnp.mean(jnp.square(v)))) for k, v in params.items())}
+    rms = {k: jnp.sqrt(jnp.mean(jnp.square(v))) for k, v in params.items()}
+    return {k: jnp.where(r > 0, r, 1.0) for k, r in rms.items()}
 
 
 def members(es: ESConfig, centre: dict, scales: dict, key) -> tuple[dict, dict]:
@@ -137,10 +138,9 @@ def members(es: ESConfig, centre: dict, scales: dict, key) -> tuple[dict, dict]:
 
 
 def mjx_scores(arm: rarm.Arm, model: ia.ActorConfig, es: ESConfig) -> Callable:
-    """(centre params, scales, key, landings) -> Scores [1 + 2 pairs, L], every candidate on every landing in one
-    jitted MJX program (`arm`: an MJX arm)."""
-    def run(centre, scales, key, land):
-        pop, _ = members(es, centre, scales, key)
+    """(candidates, landings) -> Scores [candidates, L]: every candidate (params with a leading axis, `members`)
+    on every landing in one jitted MJX program (`arm`: an MJX arm)."""
+    def run(pop, land):
         one = lambda p: jax.vmap(lambda lnd: episode(arm, model, es.horizon_s, p, lnd))(land)  # noqa: E731
         return jax.vmap(one)(pop)
     return jax.jit(run)
@@ -152,10 +152,10 @@ def native_scores(arm: rarm.Arm, model: ia.ActorConfig, es: ESConfig, native: li
     act = jax.jit(lambda p, d, f, t: ia.act(model, p, d, f, t))
     still = lambda k: np.zeros((arm.spec.n_substeps, 3))  # noqa: E731
 
-    def run(centre, scales, key, land):
-        pop, _ = members(es, centre, scales, key)
+    def run(pop, land):
+        n = len(next(iter(pop.values())))
         rows = []
-        for m in range(1 + 2 * es.pairs):
+        for m in range(n):
             p = {k: v[m] for k, v in pop.items()}
             actor = lambda d, f, t: np.asarray(act(p, jnp.asarray(d, jnp.float32), jnp.float32(f), jnp.int32(t)),  # noqa: E731
                                                np.float64) * 1e-3
@@ -163,7 +163,7 @@ def native_scores(arm: rarm.Arm, model: ia.ActorConfig, es: ESConfig, native: li
                 r = insertion_phase.run_insertion(arm, s, o, int(tg), es.horizon_s, np.random.default_rng(0), still,
                                                   actor)
                 rows.append((r.inserted, r.time_s if r.inserted else es.horizon_s, r.peak_force_n, r.bad))
-        a = np.array(rows, np.float64).reshape(1 + 2 * es.pairs, len(native), 4)
+        a = np.array(rows, np.float64).reshape(n, len(native), 4)
         return Scores(jnp.asarray(a[..., 0] > 0), jnp.asarray(a[..., 1], jnp.float32), jnp.asarray(a[..., 2], jnp.float32),
                       jnp.asarray(a[..., 3] > 0))
     return run
@@ -196,9 +196,9 @@ def train(run: Callable, max_force: float, es: ESConfig, params: dict, land: Lan
     while state["generation"] < es.generations:
         g = state["generation"]
         key = jax.random.fold_in(jax.random.PRNGKey(es.seed), g)
-        sc = jax.block_until_ready(run(state["params"], scales, key, land))
+        pop, eps = members(es, state["params"], scales, key)
+        sc = jax.block_until_ready(run(pop, land))
         r = reward(es, max_force, sc).mean(1)
-        _, eps = members(es, state["params"], scales, key)
         grad = {k: jnp.zeros_like(v) for k, v in state["params"].items()} | es_gradient(es, r[1:], eps, scales)
         upd, opt_state = opt.update(grad, state["opt"], state["params"])
         c = jax.tree.map(lambda a: np.asarray(a[0]), sc)

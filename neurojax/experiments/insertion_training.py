@@ -61,7 +61,7 @@ class TrainConfig:
 
 @dataclasses.dataclass(frozen=True)
 class ESConfig:
-    """The fine-tune on MJX insertion episodes ([es] of configs/insertion_actor.toml; experiments/insertion_es.py)."""
+    """The fine-tune on insertion episodes in the physics ([es] of configs/insertion_actor.toml; experiments/insertion_es.py)."""
     seed: int = dataclasses.field(default=0, metadata=rng(0, 999_999))
     generations: int = dataclasses.field(default=20, metadata=rng(1, 100_000))
     pairs: int = dataclasses.field(default=16, metadata=rng(1, 4096))          # antithetic pairs per generation

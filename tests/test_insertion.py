@@ -113,6 +113,14 @@ def test_far_off_does_not_insert_and_never_exceeds_the_force_limit(arm):
     assert 0.5 * arm.spec.insertion.target_force < r.peak_force_n <= arm.spec.insertion.max_force
 
 
+def test_a_straight_landing_pushes_in_proportion_to_its_speed_and_under_the_limit(arm):
+    xy = np.array(arm.spec.holes[ETH])[:2] + [0.0, -0.020]                      # on the flat top
+    push = {v: float(I.descend_to_contact(arm, A.reset(arm, np.random.default_rng(SEED)), xy, v, 6000, _still)[1].push_max)
+            for v in (0.005, 0.0025)}
+    assert 1.5 < push[0.005] / push[0.0025] < 2.5                                # the impact scales with the speed
+    assert push[0.005] < 0.6 * arm.spec.insertion.max_force                      # the servo's 5 mm/s: ~4 N
+
+
 def test_vibration_stops_at_the_first_touching_substep():
     """With `insertion.vibrate` off, forces after a substep whose FT reading is a contact are not applied."""
     late = np.zeros((10, 3))

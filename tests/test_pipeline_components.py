@@ -122,24 +122,6 @@ def test_gate_opens_the_box_around_each_peak_spike():
     np.testing.assert_array_equal(gate[3], want)
 
 
-def test_search_gate_is_wider_until_eb2():
-    """With `search_gate_radius` R the box is R wide while the EB2 intention is silent and the gate's
-    radius r once it spikes (the EB2 spike of step t closes the wider row relay at step t + 1)."""
-    import dataclasses
-    rel = dataclasses.replace(CFG.relational, search_gate_radius=13)
-    r, R = rel.gate_radius, rel.search_gate_radius
-    peak = np.zeros((8, 80, 80), bool)
-    peak[[0, 4], 40, 40] = True
-    eb2 = np.zeros((8, 1), bool)
-    eb2[3:] = True
-    comp = merge(relay("selective", "peak", (80, 80)), relay("eb2_intention", "eb2", 1), gating(rel, "input", (80, 80)))
-    gate = simulate(comp, {"peak": peak, "eb2": eb2, "input": np.zeros_like(peak)}, ["gate"], 8)["gate"]
-    wide, narrow = np.zeros((80, 80), bool), np.zeros((80, 80), bool)
-    wide[40 - R:41 + R, 40 - R:41 + R] = narrow[40 - r:41 + r, 40 - r:41 + r] = True
-    np.testing.assert_array_equal(gate[3], wide)      # the first peak spike, before EB2
-    np.testing.assert_array_equal(gate[7], narrow)    # the second, while EB2 spikes
-
-
 @pytest.mark.parametrize("cls, user", [(0, 0), (1, 0), (2, 3), (3, 3)])
 def test_circuits_truth_table(cls, user):
     comp = merge(relay("cls", "c", 4), circuits(CFG.circuits, "cls", "user", 4))

@@ -7,7 +7,7 @@ import numpy as np
 
 from neurojax.paper.component import Component, NeuronConfig
 from neurojax.engine.config import rng
-from neurojax.engine.connections import BlockSum, Convolution, OneToAll, OneToOne
+from neurojax.engine.connections import BlockSum, Convolution, OneToOne
 from neurojax.engine.network import Connect
 
 
@@ -20,8 +20,6 @@ class RelationalConfig:
     to_gated: int = dataclasses.field(default=2, metadata=rng(-256, 255))
     blocks: tuple[int, int] = (2, 2)  # quadrants: the 80x80 field onto a 40x40 gated field
     gate_radius: int = dataclasses.field(default=0, metadata=rng(0, 40))  # 0: the paper's one-to-one
-    search_gate_radius: int = dataclasses.field(default=0, metadata=rng(0, 40))  # > gate_radius: wider until EB2
-    search_gate_from_eb2: int = dataclasses.field(default=-128, metadata=rng(-256, 0))  # EB2 closes the wider gate
     gate_neuron: NeuronConfig = dataclasses.field(
         default_factory=lambda: NeuronConfig(model="reset", du=4095, dv=4095, vth=0))
 
@@ -35,9 +33,6 @@ def gating(cfg: RelationalConfig, source: str, shape) -> Component:
     (2r+1)^2 box around each peak spike, so a peak smaller than its socket still passes the whole
     socket (the paper: "the activation peak should be marginally larger than the socket"). The box
     is a row OR (`gate_row`) then a column OR (`gate`): 2(2r+1) synapses per neuron, not (2r+1)^2.
-    With `search_gate_radius` R > r a second row OR (`search_gate_row`, R wide) feeds the same column OR
-    through an R-high kernel, so the box is R wide until the EB2 intention silences that row relay: the
-    search classifies a whole slot, the servo keeps the narrower gate.
     """
     by, bx = cfg.blocks
     gated_shape = (shape[0] // by, shape[1] // bx)
@@ -51,12 +46,6 @@ def gating(cfg: RelationalConfig, source: str, shape) -> Component:
         conns += [Connect("selective", "gate_row", Convolution(kernel=np.ones((1, n))), "gate.dilate_x"),
                   Connect("gate_row", "gate", Convolution(kernel=np.ones((n, 1))), "gate.dilate_y"),
                   Connect("gate", "select", OneToOne(weight=cfg.from_selective))]
-        if cfg.search_gate_radius > cfg.gate_radius:
-            m = 2 * cfg.search_gate_radius + 1
-            pops["search_gate_row"] = cfg.gate_neuron.spec(shape)
-            conns += [Connect("selective", "search_gate_row", Convolution(kernel=np.ones((1, m))), "gate.search_dilate_x"),
-                      Connect("search_gate_row", "gate", Convolution(kernel=np.ones((m, 1))), "gate.search_dilate_y"),
-                      Connect("eb2_intention", "search_gate_row", OneToAll(weight=cfg.search_gate_from_eb2))]
     else:
         conns.append(Connect("selective", "select", OneToOne(weight=cfg.from_selective)))
     return Component(pops, tuple(conns))

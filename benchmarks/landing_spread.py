@@ -1,8 +1,8 @@
 """Where the servo successes of a `neurojax trials` folder touch down, per target, relative to the socket.
 
-Offsets are the plug centre at contact minus the socket centre (mm, board x right, y up). A corner landing
-is one outside the opening in both x and y, i.e. near a corner of the painted outline ring, where the
-selective DNF's 3x3 peak settles on the densest events.
+Offsets are the plug centre at contact minus the socket centre (mm, board x right, y up). Each landing is
+over the opening, beside an edge (outside the opening in x or in y) or at a corner (outside in both: near
+a corner of the painted outline ring, whose two edges give the densest events).
 
     python benchmarks/landing_spread.py docs/results/eval250_mjx [docs/results/eval250_mjx_tuned ...]
 """
@@ -18,21 +18,26 @@ from robot import arm as A
 from robot.socketboard import SOCKETS
 
 
+def mean(x: np.ndarray) -> str:
+    return f"{x.mean():.1f} mm" if len(x) else "-"
+
+
 def spread(folder: Path, rects: dict[str, np.ndarray]) -> None:
     rows = list(csv.DictReader(open(folder / "records.csv")))
     print(f"{folder}: paper's-rule successes")
-    print("  target       n  mean dx, dy (mm)   sd dx, dy (mm)   mean offset   corner landings")
+    print("  target       n  mean dx, dy (mm)   sd dx, dy (mm)   mean offset   over the opening / "
+          "beside an edge / at a corner (mean offset)")
     for target, (x, y, w, h) in rects.items():
         won = [r for r in rows if r["target"] == target and r["success"].lower() == "true"]
         if not won:
             print(f"  {target:<11}  0")
             continue
         d = np.array([[float(r["contact_x_mm"]) - x, float(r["contact_y_mm"]) - y] for r in won])
-        corner = (np.abs(d[:, 0]) > w / 2) & (np.abs(d[:, 1]) > h / 2)
+        out = (np.abs(d) > np.array([w, h]) / 2).sum(1)   # axes in which the landing is outside the opening
         off = np.hypot(d[:, 0], d[:, 1])
+        where = "   ".join(f"{int((out == k).sum()):2d} ({mean(off[out == k])})" for k in range(3))
         print(f"  {target:<11} {len(won):2d}  {d[:, 0].mean():5.1f}, {d[:, 1].mean():5.1f}     "
-              f"{d[:, 0].std():5.1f}, {d[:, 1].std():5.1f}      {off.mean():5.1f} mm      "
-              f"{int(corner.sum())} / {len(won)} (offset {off[corner].mean() if corner.any() else 0:.1f} mm)")
+              f"{d[:, 0].std():5.1f}, {d[:, 1].std():5.1f}      {off.mean():5.1f} mm     {where}")
 
 
 def main() -> None:

@@ -8,12 +8,12 @@ a corner of the painted outline ring, whose two edges give the densest events).
 """
 from __future__ import annotations
 
-import csv
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from neurojax.sweeps import store
 from robot import arm as A
 from robot.socketboard import SOCKETS
 
@@ -23,16 +23,18 @@ def mean(x: np.ndarray) -> str:
 
 
 def spread(folder: Path, rects: dict[str, np.ndarray]) -> None:
-    rows = list(csv.DictReader(open(folder / "records.csv")))
+    rows = store.read_records(folder)
+    if not rows:
+        sys.exit(f"{folder}: no trial records (records.csv of a `neurojax trials` folder)")
     print(f"{folder}: paper's-rule successes")
     print("  target       n  mean dx, dy (mm)   sd dx, dy (mm)   mean offset   over the opening / "
           "beside an edge / at a corner (mean offset)")
     for target, (x, y, w, h) in rects.items():
-        won = [r for r in rows if r["target"] == target and r["success"].lower() == "true"]
+        won = [r for r in rows if r["target"] == target and r["success"]]
         if not won:
             print(f"  {target:<11}  0")
             continue
-        d = np.array([[float(r["contact_x_mm"]) - x, float(r["contact_y_mm"]) - y] for r in won])
+        d = np.array([[r["contact_x_mm"] - x, r["contact_y_mm"] - y] for r in won])
         out = (np.abs(d) > np.array([w, h]) / 2).sum(1)   # axes in which the landing is outside the opening
         off = np.hypot(d[:, 0], d[:, 1])
         where = "   ".join(f"{int((out == k).sum()):2d} ({mean(off[out == k])})" for k in range(3))

@@ -25,7 +25,8 @@
 #              records each resume's provenance); TUNE_GENERATIONS may differ from the folder's (go on, or
 #              stop earlier); writes tune/tuned.toml
 #   ablate     the circuits the paper does not have, each turned off, 128 trials each on development
-#              seeds (--seed 300000, full rig, 30 s): variants named in ABLATE (default: all six)
+#              seeds (--seed 300000, full rig, 30 s): variants named in ABLATE (default: all six); an entry
+#              NAME:KEY=VALUE,KEY=VALUE runs those config values as variant NAME
 #   insertion  eval250 with the insertion phase inside the MJX step: --insertion --set 'insertion.opening="plug"'
 #              'insertion.policy="spiking"' (the spiking actor searches up to 30 s after the first contact)
 #   insbackends benchmarks/insertion_backends.py on the landings of docs/results/insertion_dev64 (development
@@ -158,6 +159,7 @@ for stage in $STAGES; do
           no_latch) set -- --set actor.latch_weight=0 ;;
           no_tracking) set -- --set tracking.period=0 ;;
           no_eb2_extra) set -- --set nsm.eb2_self=0 nsm.eb2_to_cod=0 nsm.eb2_to_memory=0 nsm.eb2_to_selective=0 ;;
+          *:*) IFS=',' read -ra kv <<< "${v#*:}"; set -- --set "${kv[@]}"; v=${v%%:*} ;;
           *) echo "unknown ablation $v" >&2; continue ;;
         esac
         /usr/bin/time -f "ablate_$v wall %e s" timeout -k 10 $(left 15) python3 -m neurojax trials --n 128 --target random \

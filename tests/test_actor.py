@@ -58,3 +58,34 @@ def test_latch_holds_descent_and_silences_y_while_the_socket_drifts_down():
     assert free[-20:, minus_y].any(), "without latch_to_y the drift commands -y (the check above can fail)"
     paper = _run(_cfg(latch_weight=0), rows)
     assert not paper[-20:, z].any(), "without the latch the descent stops once the peak leaves the disc"
+
+
+def _run_centre(cfg, select_cols, eb2: bool) -> np.ndarray:
+    """Actor spikes bool[T, 5] with the peak on the servo point and select spikes in the given columns."""
+    part = actor(cfg, SHAPE)
+    spec = N.NetworkSpec(part.populations, part.connections,
+                         inputs={"selective": (SHAPE[0] * SHAPE[1],), "select": (SHAPE[0] * SHAPE[1],),
+                                 "eb2_intention": (1,), "eb2_cos": (1,)},
+                         probes=("actor.s",))
+    net = N.build(spec)
+    T = 30
+    sel = np.zeros(SHAPE, bool)
+    sel[int(CENTRE[0]) - 3:int(CENTRE[0]) + 4, select_cols] = True
+    inputs = {"selective": jnp.asarray(np.repeat(_peak(*CENTRE)[None], T, 0)),
+              "select": jnp.asarray(np.repeat(sel.reshape(1, -1), T, 0)),
+              "eb2_intention": jnp.full((T, 1), eb2), "eb2_cos": jnp.zeros((T, 1), bool)}
+    _, out = N.run(net, net.params, net.state, inputs)
+    return np.asarray(out["actor.s"])
+
+
+def test_select_centring_moves_x_towards_the_sockets_events_only_during_eb2():
+    cfg = _cfg(x_source="select")
+    w = direction_fields(cfg, SHAPE).reshape(len(DIRECTIONS), *SHAPE)
+    assert not w[3:].any(), "with x from the select field the peak drives no x neuron"
+    assert w[0, int(CENTRE[0]), 5] > 0, "the -z region is a band of rows"
+    px, mx = DIRECTIONS.index("+x"), DIRECTIONS.index("-x")
+    right = _run_centre(cfg, slice(42, 50), eb2=True)      # the socket's events right of the servo point
+    assert right[:, px].sum() > 10 and not right[:, mx].any()
+    both = _run_centre(cfg, slice(32, 48), eb2=True)       # centred: both halves fire alike
+    assert abs(int(both[:, px].sum()) - int(both[:, mx].sum())) <= 2 and both[:, px].any()
+    assert not _run_centre(cfg, slice(42, 80), eb2=False).any(), "the actor stays silent before EB2"

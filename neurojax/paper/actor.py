@@ -9,6 +9,12 @@ With the camera beside the peg, a socket right under the peg drifts down the ima
 descends (parallax) and leaves the view in the last centimetres. An optional latch neuron
 (`latch_weight` > 0) holds the descent on once -z has fired and, through `latch_to_y`, silences the
 y neurons meanwhile: the drift is the descent's own, not a misalignment, while x stays corrected.
+
+With `x_source = "select"` x centres the target socket's events rather than the peak on its
+outline: two relay neurons ("centre", [+x, -x]) count the relational select field's spikes (the
+socket's events inside the gate) in the right and left halves and fire, only while the EB2
+intention drives them, when their half's count reaches threshold; they drive +x and -x in place of
+the peak. The -z region is then a band of rows: the peak need only be aligned in y to descend.
 """
 from __future__ import annotations
 
@@ -17,7 +23,7 @@ import dataclasses
 import numpy as np
 
 from neurojax.paper.component import Component, NeuronConfig
-from neurojax.engine.config import rng
+from neurojax.engine.config import choices, rng
 from neurojax.engine.connections import Dense, OneToAll, OneToOne, Sparse
 from neurojax.engine.network import Connect
 
@@ -38,6 +44,12 @@ class ActorConfig:
     latch_self: int = dataclasses.field(default=8, metadata=rng(0, 255))
     latch_release: int = dataclasses.field(default=-255, metadata=rng(-256, 0))  # EB2 CoS -> latch: contact ends the hold
     latch_to_y: int = dataclasses.field(default=0, metadata=rng(-256, 0))  # latch -> -y and +y: no y commands while descending
+    x_source: str = dataclasses.field(default="selective", metadata=choices("selective", "select"))
+    from_select: int = dataclasses.field(default=1, metadata=rng(0, 255))  # per select spike onto its half's centre neuron
+    centre_neuron: NeuronConfig = dataclasses.field(  # vth - centre_from_eb2: the half's count that fires it
+        default_factory=lambda: NeuronConfig(model="reset", du=4095, dv=4095, vth=208))
+    centre_from_eb2: int = dataclasses.field(default=200, metadata=rng(0, 255))
+    centre_to_actor: int = dataclasses.field(default=30, metadata=rng(0, 255))
 
 
 def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:
@@ -45,16 +57,32 @@ def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:
     H, W = shape
     r, c = np.mgrid[0:H, 0:W] + 0.5
     r0, c0 = cfg.z_centre
-    z = np.hypot(r - r0, c - c0) <= cfg.z_radius
+    band = cfg.x_source == "select"
+    z = np.abs(r - r0) <= cfg.z_radius if band else np.hypot(r - r0, c - c0) <= cfg.z_radius
     on = (np.mgrid[0:H, 0:W] % cfg.stride == 0).all(axis=0) & ~z
-    regions = [z, on & (r > r0), on & (r <= r0), on & (c > c0), on & (c <= c0)]
+    x_on = on & (not band)  # with x read from the select field the peak drives no x neuron
+    regions = [z, on & (r > r0), on & (r <= r0), x_on & (c > c0), x_on & (c <= c0)]
     return np.stack([cfg.from_selective * m.reshape(-1) for m in regions]).astype(np.int32)
+
+
+def select_fields(cfg: ActorConfig, shape) -> np.ndarray:
+    """int[2, H*W] weights from the select field to the centre neurons [+x, -x]: each spike by its half."""
+    H, W = shape
+    right = (np.mgrid[0:H, 0:W][1] + 0.5 > cfg.z_centre[1]).reshape(-1)
+    return (cfg.from_select * np.stack([right, ~right])).astype(np.int32)
 
 
 def actor(cfg: ActorConfig, shape) -> Component:
     pops = {"actor": cfg.neuron.spec(len(DIRECTIONS))}
     conns = [Connect("selective", "actor", Sparse(weights=direction_fields(cfg, shape))),
              Connect("eb2_intention", "actor", OneToAll(weight=cfg.from_eb2))]
+    if cfg.x_source == "select":
+        to_x = np.zeros((len(DIRECTIONS), 2), np.int32)
+        to_x[[DIRECTIONS.index("+x"), DIRECTIONS.index("-x")], [0, 1]] = cfg.centre_to_actor
+        pops["centre"] = cfg.centre_neuron.spec(2)
+        conns += [Connect("select", "centre", Sparse(weights=select_fields(cfg, shape)), "centre.halves"),
+                  Connect("eb2_intention", "centre", OneToAll(weight=cfg.centre_from_eb2)),
+                  Connect("centre", "actor", Dense(weights=to_x))]
     if cfg.latch_weight:
         down = np.zeros((1, len(DIRECTIONS)), np.int32)
         down[0, 0] = 1

@@ -41,7 +41,7 @@
 #              and its checkpoint; ES_SECONDS caps the stage's time
 #   profile    benchmarks/profile_step.py --batch 1024: each part of the closed-loop step (camera + DVS,
 #              pipeline, physics, whole step, a 100-step rollout, reset): compile time, run time, roofline
-# CONFIG=FILE runs eval250, repeat, chunk125, reproduce and tune with that pipeline config (--config).
+# CONFIG=FILE runs eval250, insertion, ablate, repeat, chunk125, reproduce and tune with that pipeline config (--config).
 # EVAL_TUNED=1: the stages after tune run with the tune's tune/tuned.toml instead.
 # Usage: OUT=DIR [STAGES="eval250 reproduce"] [CONFIG=configs/tuned.toml] [LIMIT=585] bash benchmarks/gpu_eval.sh
 # Each stage gets what is left of LIMIT less 15 s; SIGKILL follows its SIGTERM after 10 s (the CLI's
@@ -163,7 +163,7 @@ for stage in $STAGES; do
           *) echo "unknown ablation $v" >&2; continue ;;
         esac
         /usr/bin/time -f "ablate_$v wall %e s" timeout -k 10 $(left 15) python3 -m neurojax trials --n 128 --target random \
-          --seed 300000 --backend mjx --rig full --time-limit 30 --chunk 128 --no-energy --out "$W/ablate_$v" "$@" \
+          --seed 300000 --backend mjx --rig full --time-limit 30 --chunk 128 --no-energy --out "$W/ablate_$v" "${CFG[@]}" "$@" \
           > "$W/ablate_$v.log" 2>&1
         tail -8 "$W/ablate_$v.log"
       done ;;

@@ -1,4 +1,5 @@
-"""Visual-servoing actor: the -z disc descends, the latch holds the descent and silences y meanwhile."""
+"""Visual-servoing actor: the -z disc descends, the latch holds the descent and silences y meanwhile; x can centre the
+socket's select-field events instead of the peak."""
 import dataclasses
 
 import jax.numpy as jnp
@@ -13,7 +14,8 @@ CENTRE = (50.0, 40.0)
 
 
 def _cfg(**kw):
-    return dataclasses.replace(load_config().actor, z_centre=CENTRE, **kw)
+    """configs/paper.toml's actor; by default the paper's layout (every direction from the peak, the -z disc)."""
+    return dataclasses.replace(load_config().actor, **{"z_centre": CENTRE, "x_source": "selective", "z_radius": 4.0, **kw})
 
 
 def _peak(row: float, col: float) -> np.ndarray:
@@ -79,7 +81,7 @@ def _run_centre(cfg, select_cols, eb2: bool) -> np.ndarray:
 
 
 def test_select_centring_moves_x_towards_the_sockets_events_only_during_eb2():
-    cfg = _cfg(x_source="select")
+    cfg = _cfg(x_source="select", z_radius=load_config().actor.z_radius)
     w = direction_fields(cfg, SHAPE).reshape(len(DIRECTIONS), *SHAPE)
     assert not w[3:].any(), "with x from the select field the peak drives no x neuron"
     assert w[0, int(CENTRE[0]), 5] > 0, "the -z region is a band of rows"

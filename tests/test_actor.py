@@ -25,18 +25,21 @@ def _peak(row: float, col: float) -> np.ndarray:
     return f.reshape(-1)
 
 
-def _run(cfg, rows) -> np.ndarray:
-    """Actor spikes bool[T, 5] for a peak at (row, centre column) per step, with the EB2 intention on."""
+def _simulate(cfg, inputs: dict) -> np.ndarray:
+    """Actor spikes bool[T, 5] for the given per-step inputs (selective, eb2_intention, eb2_cos, and select if used)."""
     part = actor(cfg, SHAPE)
     spec = N.NetworkSpec(part.populations, part.connections,
-                         inputs={"selective": (SHAPE[0] * SHAPE[1],), "eb2_intention": (1,), "eb2_cos": (1,)},
-                         probes=("actor.s",))
+                         inputs={k: tuple(np.shape(v)[1:]) for k, v in inputs.items()}, probes=("actor.s",))
     net = N.build(spec)
-    T = len(rows)
-    inputs = {"selective": jnp.asarray(np.stack([_peak(r, CENTRE[1]) for r in rows])),
-              "eb2_intention": jnp.ones((T, 1), bool), "eb2_cos": jnp.zeros((T, 1), bool)}
-    _, out = N.run(net, net.params, net.state, inputs)
+    _, out = N.run(net, net.params, net.state, {k: jnp.asarray(v) for k, v in inputs.items()})
     return np.asarray(out["actor.s"])
+
+
+def _run(cfg, rows) -> np.ndarray:
+    """Actor spikes bool[T, 5] for a peak at (row, centre column) per step, with the EB2 intention on."""
+    T = len(rows)
+    return _simulate(cfg, {"selective": np.stack([_peak(r, CENTRE[1]) for r in rows]),
+                           "eb2_intention": np.ones((T, 1), bool), "eb2_cos": np.zeros((T, 1), bool)})
 
 
 def test_direction_fields_split_at_the_servo_point():
@@ -64,20 +67,12 @@ def test_latch_holds_descent_and_silences_y_while_the_socket_drifts_down():
 
 def _run_centre(cfg, select_cols, eb2: bool) -> np.ndarray:
     """Actor spikes bool[T, 5] with the peak on the servo point and select spikes in the given columns."""
-    part = actor(cfg, SHAPE)
-    spec = N.NetworkSpec(part.populations, part.connections,
-                         inputs={"selective": (SHAPE[0] * SHAPE[1],), "select": (SHAPE[0] * SHAPE[1],),
-                                 "eb2_intention": (1,), "eb2_cos": (1,)},
-                         probes=("actor.s",))
-    net = N.build(spec)
     T = 30
     sel = np.zeros(SHAPE, bool)
     sel[int(CENTRE[0]) - 3:int(CENTRE[0]) + 4, select_cols] = True
-    inputs = {"selective": jnp.asarray(np.repeat(_peak(*CENTRE)[None], T, 0)),
-              "select": jnp.asarray(np.repeat(sel.reshape(1, -1), T, 0)),
-              "eb2_intention": jnp.full((T, 1), eb2), "eb2_cos": jnp.zeros((T, 1), bool)}
-    _, out = N.run(net, net.params, net.state, inputs)
-    return np.asarray(out["actor.s"])
+    return _simulate(cfg, {"selective": np.repeat(_peak(*CENTRE)[None], T, 0),
+                           "select": np.repeat(sel.reshape(1, -1), T, 0),
+                           "eb2_intention": np.full((T, 1), eb2), "eb2_cos": np.zeros((T, 1), bool)})
 
 
 def test_select_centring_moves_x_towards_the_sockets_events_only_during_eb2():

@@ -1,4 +1,4 @@
-"""Visual-servoing actor: the -z disc descends, the latch holds the descent and silences y meanwhile; x can centre the
+"""Visual-servoing actor: the -z disc descends, the latch holds the descent and silences y meanwhile; x and y can centre the
 socket's select-field events instead of the peak."""
 import dataclasses
 
@@ -86,3 +86,42 @@ def test_select_centring_moves_x_towards_the_sockets_events_only_during_eb2():
     both = _run_centre(cfg, slice(32, 48), eb2=True)       # centred: both halves fire alike
     assert abs(int(both[:, px].sum()) - int(both[:, mx].sum())) <= 2 and both[:, px].any()
     assert not _run_centre(cfg, slice(42, 80), eb2=False).any(), "the actor stays silent before EB2"
+
+
+def _ring(row: float, col: float = CENTRE[1]) -> np.ndarray:
+    """The outline of a 12 x 12 px socket split evenly by row `row` and column `col`."""
+    f = np.zeros(SHAPE, bool)
+    r, c = int(row), int(col)
+    f[r - 6:r + 6, [c - 6, c + 5]] = True
+    f[[r - 6, r + 5], c - 6:c + 6] = True
+    return f.reshape(-1)
+
+
+def _run_centre_y(cfg, ring_row: float, eb2: bool = True, T: int = 60, onset: int = 20, drift: float = 0.0,
+                  col: float = CENTRE[1]) -> np.ndarray:
+    """Actor spikes bool[T - onset, 5] from the EB2 onset on, the socket's outline at `ring_row` in the select field
+    from the start (as at the home pose), moving `drift` rows per step from the onset on, and the peak on its top edge."""
+    rows = ring_row + drift * np.maximum(np.arange(T) - onset, 0)
+    intention = (np.arange(T) >= onset)[:, None] & eb2
+    return _simulate(cfg, {"selective": np.stack([_peak(r - 6, CENTRE[1]) for r in rows]),
+                           "select": np.stack([_ring(r, col) for r in rows]),
+                           "eb2_intention": intention, "eb2_cos": np.zeros((T, 1), bool)})[onset:]
+
+
+def test_select_centring_moves_y_towards_the_sockets_events_and_descends_once_they_balance():
+    cfg = _cfg(x_source="select", y_source="select", z_radius=11.0, y_band=24.0)
+    w = direction_fields(cfg, SHAPE).reshape(len(DIRECTIONS), *SHAPE)
+    r = int(CENTRE[0])
+    assert not w[1:3, r - 8].any() and w[0, r - 8].any() and w[2, r - 12].any(), "the peak gives y outside the band only"
+    z, my, py = (DIRECTIONS.index(d) for d in ("-z", "-y", "+y"))
+    above = _run_centre_y(cfg, CENTRE[0] - 3)      # the socket 3 rows above the servo point, the peak inside the band
+    assert above[:, py].sum() > 30 and not above[:, my].any() and not above[:, z].any()
+    below = _run_centre_y(cfg, CENTRE[0] + 3)
+    assert below[:, my].sum() > 30 and not below[:, py].any() and not below[:, z].any()
+    centred = _run_centre_y(cfg, CENTRE[0])
+    first = int(np.argmax(centred[:, z]))
+    assert centred[:, z].any() and centred[first:, z].all(), "balanced events let the peak descend, and the latch holds it"
+    assert centred[:first, py].sum() == centred[:first, my].sum(), "both y neurons fire alike while centred"
+    drifting = _run_centre_y(cfg, CENTRE[0], drift=0.25, T=100)   # the descent's parallax carries the socket down
+    assert drifting[first:, z].all() and not drifting[first:, my].any(), "once latched, the drift's unbalanced rows do not stop the descent"
+    assert not _run_centre_y(cfg, CENTRE[0] - 3, eb2=False, onset=0).any(), "the actor stays silent before EB2"

@@ -15,6 +15,13 @@ outline: two relay neurons ("centre", [+x, -x]) count the relational select fiel
 socket's events inside the gate) in the right and left halves and fire, only while the EB2
 intention drives them, when their half's count reaches threshold; they drive +x and -x in place of
 the peak. The -z region is then a band of rows: the peak need only be aligned in y to descend.
+
+With `y_source = "select"` y is centred the same way once the peak is inside that band (made as
+tall as a socket, `z_radius`, so a peak on the socket's top or bottom edge is inside): the select spikes within `y_band` rows of the servo point's row, above minus below,
+drive +y ("centre_y", only during EB2, on a step whose difference reaches threshold), and below minus
+above drive -y. Two balance neurons sum the same differences leakily over ~10 steps and inhibit -z
+while either is above threshold, so the peak in the band descends only once the socket's events
+balance across the row under the peg.
 """
 from __future__ import annotations
 
@@ -50,6 +57,13 @@ class ActorConfig:
         default_factory=lambda: NeuronConfig(model="reset", du=4095, dv=4095, vth=208))
     centre_from_eb2: int = dataclasses.field(default=200, metadata=rng(0, 255))
     centre_to_actor: int = dataclasses.field(default=30, metadata=rng(0, 255))
+    y_source: str = dataclasses.field(default="selective", metadata=choices("selective", "select"))
+    y_band: float = dataclasses.field(default=24.0, metadata=rng(1, 80))  # half-height (px) of the rows the y neurons read
+    centre_y_neuron: NeuronConfig = dataclasses.field(  # vth - centre_from_eb2: the step's imbalance that fires it
+        default_factory=lambda: NeuronConfig(model="reset", du=4095, dv=4095, vth=204))
+    balance_neuron: NeuronConfig = dataclasses.field(  # u a leaky sum of the imbalance; fires every step above vth
+        default_factory=lambda: NeuronConfig(model="lif", du=410, dv=4095, vth=15))
+    balance_to_z: int = dataclasses.field(default=-128, metadata=rng(-256, 0))  # outweighs a large peak in the band
 
 
 def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:
@@ -57,10 +71,10 @@ def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:
     H, W = shape
     r, c = np.mgrid[0:H, 0:W] + 0.5
     r0, c0 = cfg.z_centre
-    band = cfg.x_source == "select"
+    band = cfg.x_source == "select" or cfg.y_source == "select"
     z = np.abs(r - r0) <= cfg.z_radius if band else np.hypot(r - r0, c - c0) <= cfg.z_radius
     on = (np.mgrid[0:H, 0:W] % cfg.stride == 0).all(axis=0) & ~z
-    x_on = on & (not band)  # with x read from the select field the peak drives no x neuron
+    x_on = on & (cfg.x_source != "select")  # with x read from the select field the peak drives no x neuron
     regions = [z, on & (r > r0), on & (r <= r0), x_on & (c > c0), x_on & (c <= c0)]
     return np.stack([cfg.from_selective * m.reshape(-1) for m in regions]).astype(np.int32)
 
@@ -70,6 +84,16 @@ def select_fields(cfg: ActorConfig, shape) -> np.ndarray:
     H, W = shape
     right = (np.mgrid[0:H, 0:W][1] + 0.5 > cfg.z_centre[1]).reshape(-1)
     return (cfg.from_select * np.stack([right, ~right])).astype(np.int32)
+
+
+def select_y_fields(cfg: ActorConfig, shape) -> tuple[np.ndarray, np.ndarray]:
+    """Weights int[2, H*W] from the select field's band of rows: (above, below) the servo point's row."""
+    H, W = shape
+    r = np.mgrid[0:H, 0:W][0] + 0.5
+    r0 = cfg.z_centre[0]
+    inside = np.abs(r - r0) <= cfg.y_band
+    halves = np.stack([(inside & (r <= r0)).reshape(-1), (inside & (r > r0)).reshape(-1)])
+    return tuple(cfg.from_select * halves.astype(np.int32))
 
 
 def actor(cfg: ActorConfig, shape) -> Component:
@@ -83,6 +107,24 @@ def actor(cfg: ActorConfig, shape) -> Component:
         conns += [Connect("select", "centre", Sparse(weights=select_fields(cfg, shape)), "centre.halves"),
                   Connect("eb2_intention", "centre", OneToAll(weight=cfg.centre_from_eb2)),
                   Connect("centre", "actor", Dense(weights=to_x))]
+    if cfg.y_source == "select":
+        # each neuron gains one half's spikes and loses the other's, through two single-sign connections
+        # (a mixed-sign Loihi weight drops its lowest bit, which would round a weight of 1 away)
+        above, below = select_y_fields(cfg, shape)
+        gain, loss = np.stack([above, below]), -np.stack([below, above])
+        to_y = np.zeros((len(DIRECTIONS), 2), np.int32)
+        to_y[[DIRECTIONS.index("+y"), DIRECTIONS.index("-y")], [0, 1]] = cfg.centre_to_actor
+        to_z = np.zeros((len(DIRECTIONS), 2), np.int32)
+        to_z[DIRECTIONS.index("-z")] = cfg.balance_to_z
+        pops["centre_y"] = cfg.centre_y_neuron.spec(2)
+        pops["balance"] = cfg.balance_neuron.spec(2)
+        conns += [Connect("select", "centre_y", Sparse(weights=gain), "centre_y.gain"),
+                  Connect("select", "centre_y", Sparse(weights=loss), "centre_y.loss"),
+                  Connect("eb2_intention", "centre_y", OneToAll(weight=cfg.centre_from_eb2)),
+                  Connect("centre_y", "actor", Dense(weights=to_y)),
+                  Connect("select", "balance", Sparse(weights=gain), "balance.gain"),
+                  Connect("select", "balance", Sparse(weights=loss), "balance.loss"),
+                  Connect("balance", "actor", Dense(weights=to_z))]
     if cfg.latch_weight:
         down = np.zeros((1, len(DIRECTIONS)), np.int32)
         down[0, 0] = 1
@@ -94,4 +136,6 @@ def actor(cfg: ActorConfig, shape) -> Component:
                   Connect("descend", "descend", OneToOne(weight=cfg.latch_self), "descend.hold"),
                   Connect("descend", "actor", Dense(weights=hold)),
                   Connect("eb2_cos", "descend", OneToOne(weight=cfg.latch_release))]
+        if cfg.y_source == "select":  # the descent's drift unbalances the socket's rows: no hold on -z meanwhile
+            conns += [Connect("descend", "balance", OneToAll(weight=cfg.latch_to_y))]
     return Component(pops, tuple(conns))

@@ -18,10 +18,10 @@ def _cfg(**kw):
     return dataclasses.replace(load_config().actor, **{"z_centre": CENTRE, "x_source": "selective", "z_radius": 4.0, **kw})
 
 
-def _peak(row: float, col: float) -> np.ndarray:
-    """A 3x3 selective peak centred on field pixel (row, col)."""
+def _peak(row: float, col: float, half: int = 1) -> np.ndarray:
+    """A square selective peak, (2 half + 1) px wide, centred on field pixel (row, col)."""
     f = np.zeros(SHAPE, bool)
-    f[int(row) - 1:int(row) + 2, int(col) - 1:int(col) + 2] = True
+    f[int(row) - half:int(row) + half + 1, int(col) - half:int(col) + half + 1] = True
     return f.reshape(-1)
 
 
@@ -98,12 +98,12 @@ def _ring(row: float, col: float = CENTRE[1]) -> np.ndarray:
 
 
 def _run_centre_y(cfg, ring_row: float, eb2: bool = True, T: int = 60, onset: int = 20, drift: float = 0.0,
-                  col: float = CENTRE[1]) -> np.ndarray:
+                  col: float = CENTRE[1], half: int = 1) -> np.ndarray:
     """Actor spikes bool[T - onset, 5] from the EB2 onset on, the socket's outline at `ring_row` in the select field
     from the start (as at the home pose), moving `drift` rows per step from the onset on, and the peak on its top edge."""
     rows = ring_row + drift * np.maximum(np.arange(T) - onset, 0)
     intention = (np.arange(T) >= onset)[:, None] & eb2
-    return _simulate(cfg, {"selective": np.stack([_peak(r - 6, CENTRE[1]) for r in rows]),
+    return _simulate(cfg, {"selective": np.stack([_peak(r - 6, CENTRE[1], half) for r in rows]),
                            "select": np.stack([_ring(r, col) for r in rows]),
                            "eb2_intention": intention, "eb2_cos": np.zeros((T, 1), bool)})[onset:]
 
@@ -122,6 +122,7 @@ def test_select_centring_moves_y_towards_the_sockets_events_and_descends_once_th
     first = int(np.argmax(centred[:, z]))
     assert centred[:, z].any() and centred[first:, z].all(), "balanced events let the peak descend, and the latch holds it"
     assert centred[:first, py].sum() == centred[:first, my].sum(), "both y neurons fire alike while centred"
-    drifting = _run_centre_y(cfg, CENTRE[0], drift=0.25, T=100)   # the descent's parallax carries the socket down
-    assert drifting[first:, z].all() and not drifting[first:, my].any(), "once latched, the drift's unbalanced rows do not stop the descent"
+    # the descent's parallax carries the socket down, its peak grown as large as at close range
+    drifting = _run_centre_y(cfg, CENTRE[0], drift=0.25, T=100, half=3)
+    assert drifting[first:, z].all() and not drifting[first:, my].any(), "once latched, no y command and no stop, whatever the drift and the peak"
     assert not _run_centre_y(cfg, CENTRE[0] - 3, eb2=False, onset=0).any(), "the actor stays silent before EB2"

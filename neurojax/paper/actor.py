@@ -136,6 +136,7 @@ def actor(cfg: ActorConfig, shape) -> Component:
                   Connect("descend", "descend", OneToOne(weight=cfg.latch_self), "descend.hold"),
                   Connect("descend", "actor", Dense(weights=hold)),
                   Connect("eb2_cos", "descend", OneToOne(weight=cfg.latch_release))]
-        if cfg.y_source == "select":  # the descent's drift unbalances the socket's rows: no hold on -z meanwhile
-            conns += [Connect("descend", "balance", OneToAll(weight=cfg.latch_to_y))]
+        if cfg.y_source == "select":  # the descent's drift unbalances the socket's rows: no y, no hold on -z
+            conns += [Connect("descend", "centre_y", OneToAll(weight=cfg.latch_to_y)),
+                      Connect("descend", "balance", OneToAll(weight=cfg.latch_to_y))]
     return Component(pops, tuple(conns))

@@ -63,7 +63,7 @@ class ActorConfig:
         default_factory=lambda: NeuronConfig(model="reset", du=4095, dv=4095, vth=204))
     balance_neuron: NeuronConfig = dataclasses.field(  # u a leaky sum of the imbalance; fires every step above vth
         default_factory=lambda: NeuronConfig(model="lif", du=410, dv=4095, vth=15))
-    balance_to_z: int = dataclasses.field(default=-128, metadata=rng(-256, 0))  # outweighs a large peak in the band
+    balance_to_z: int = dataclasses.field(default=-255, metadata=rng(-256, 0))  # outweighs the largest peak in the band
 
 
 def direction_fields(cfg: ActorConfig, shape) -> np.ndarray:

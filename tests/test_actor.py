@@ -15,7 +15,8 @@ CENTRE = (50.0, 40.0)
 
 def _cfg(**kw):
     """configs/paper.toml's actor; by default the paper's layout (every direction from the peak, the -z disc)."""
-    return dataclasses.replace(load_config().actor, **{"z_centre": CENTRE, "x_source": "selective", "z_radius": 4.0, **kw})
+    return dataclasses.replace(load_config().actor, **{"z_centre": CENTRE, "x_source": "selective", "y_source": "selective",
+                                                       "z_radius": 4.0, **kw})
 
 
 def _peak(row: float, col: float, half: int = 1) -> np.ndarray:
@@ -76,7 +77,7 @@ def _run_centre(cfg, select_cols, eb2: bool) -> np.ndarray:
 
 
 def test_select_centring_moves_x_towards_the_sockets_events_only_during_eb2():
-    cfg = _cfg(x_source="select", z_radius=load_config().actor.z_radius)
+    cfg = _cfg(x_source="select", z_radius=2.0)
     w = direction_fields(cfg, SHAPE).reshape(len(DIRECTIONS), *SHAPE)
     assert not w[3:].any(), "with x from the select field the peak drives no x neuron"
     assert w[0, int(CENTRE[0]), 5] > 0, "the -z region is a band of rows"
@@ -109,7 +110,7 @@ def _run_centre_y(cfg, ring_row: float, eb2: bool = True, T: int = 60, onset: in
 
 
 def test_select_centring_moves_y_towards_the_sockets_events_and_descends_once_they_balance():
-    cfg = _cfg(x_source="select", y_source="select", z_radius=11.0, y_band=24.0)
+    cfg = _cfg(x_source="select", y_source="select", z_radius=load_config().actor.z_radius)   # configs/paper.toml's actor
     w = direction_fields(cfg, SHAPE).reshape(len(DIRECTIONS), *SHAPE)
     r = int(CENTRE[0])
     assert not w[1:3, r - 8].any() and w[0, r - 8].any() and w[2, r - 12].any(), "the peak gives y outside the band only"

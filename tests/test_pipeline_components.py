@@ -169,7 +169,7 @@ def test_cod_is_refractory_for_fifty_steps():
 
 
 def test_actor_points_to_the_peak_only_with_the_eb2_intention():
-    """The paper's actor: every direction from the selective peak (`x_source = "selective"`)."""
+    """The paper's actor: every direction from the selective peak (`x_source = y_source = "selective"`)."""
     shape = (80, 80)
     T = 12
     peak = np.zeros((T, 80, 80), bool)
@@ -177,7 +177,7 @@ def test_actor_points_to_the_peak_only_with_the_eb2_intention():
     eb2 = np.zeros((T, 1), bool)
     eb2[6:] = True
     comp = merge(relay("selective", "p", shape), relay("eb2_intention", "e", 1), relay("eb2_cos", "c", 1),
-                 actor(dataclasses.replace(CFG.actor, x_source="selective", z_radius=4.0), shape))
+                 actor(dataclasses.replace(CFG.actor, x_source="selective", y_source="selective", z_radius=4.0), shape))
     out = simulate(comp, {"p": peak, "e": eb2, "c": np.zeros((T, 1), bool)}, ["actor"], T)["actor"]
     assert not out[:7].any()
     assert out[8:].any(axis=0).astype(int).tolist() == [0, 1, 0, 1, 0]

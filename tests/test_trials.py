@@ -26,7 +26,8 @@ def test_actor_spikes_drive_the_arm_to_contact():
     """Plumbing: with every actor neuron forced on (EB2 intention always on, vth 1) the +-x, +-y
     commands cancel and -z remains, so inside the env the arm descends until the FT contact ends it."""
     sets = ["nsm.precondition_to_eb2=0", "nsm.eb2_intention.u0=0", "actor.from_eb2=100", "actor.neuron.vth=1",
-            "actor.latch_weight=0", "controller.speed_z=0.05"]  # no latch: it would silence +-y (tests/test_actor.py)
+            "actor.latch_weight=0", "controller.speed_z=0.05",  # no latch: it would silence +-y (tests/test_actor.py)
+            'actor.y_source="selective"']  # no balance neurons: they would veto -z on an unbalanced socket
     lp, _ = cmd.build_env(_args(3.0, sets))
     log = trial.run_native(lp, [0, 1], ["usb", "hdmi"])
     for i, target in enumerate(["usb", "hdmi"]):

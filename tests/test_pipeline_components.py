@@ -18,6 +18,7 @@ from neurojax.paper.relational import gating
 CFG = load_config()
 CORE = load_config(overrides=['memory.source="selective"', "memory.from_selective=8", "memory.from_cod=0"])  # the paper's DNF core
 RELAY = NeuronConfig(model="lif", du=4095, dv=4095, vth=0)  # spikes exactly where its input is on
+SILENT_EB2 = Component({"eb2_intention": RELAY.spec(1)}, ())  # the servo gate's EB2 source, off
 
 
 def relay(name, src, shape):
@@ -100,7 +101,7 @@ def test_gate_passes_only_the_selected_socket():
     ev = blobs(30, [0.5, 0.5, 0.5, 0.5])
     peak = np.zeros((30, 80, 80), bool)
     peak[:, 59:62, 58:62] = True  # a small peak on the bottom-right socket
-    comp = merge(relay("input", "events", shape), relay("selective", "peak", shape),
+    comp = merge(relay("input", "events", shape), relay("selective", "peak", shape), SILENT_EB2,
                  gating(CFG.relational, "input", shape))
     out = simulate(comp, {"events": ev, "peak": peak}, ["select", "gated"], 30)
     sel = out["select"][5:].sum(axis=0)
@@ -116,12 +117,31 @@ def test_gate_opens_the_box_around_each_peak_spike():
     r = CFG.relational.gate_radius
     peak = np.zeros((6, 80, 80), bool)
     peak[0, 40, 50] = peak[0, 2, 77] = True
-    comp = merge(relay("selective", "peak", (80, 80)), gating(CFG.relational, "input", (80, 80)))
+    comp = merge(relay("selective", "peak", (80, 80)), SILENT_EB2, gating(CFG.relational, "input", (80, 80)))
     gate = simulate(comp, {"peak": peak, "input": np.zeros_like(peak)}, ["gate"], 6)["gate"]
     want = np.zeros((80, 80), bool)
     want[40 - r:41 + r, 50 - r:51 + r] = want[:3 + r, 77 - r:] = True
     assert [bool(g.any()) for g in gate] == [False, False, False, True, False, False]
     np.testing.assert_array_equal(gate[3], want)
+
+
+def test_servo_gate_grows_the_box_only_while_eb2_is_on():
+    """With `servo_gate_radius` R the box is (2R+1)^2 while the EB2 intention spikes and (2r+1)^2
+    otherwise; peak spikes between r and R on both sides of a neuron open it only with EB2."""
+    r, R = CFG.relational.gate_radius, 24
+    cfg = dataclasses.replace(CFG.relational, servo_gate_radius=R)
+    peak = np.zeros((6, 80, 80), bool)
+    peak[0, 60, 40] = True
+    peak[0, 5, 40 - R:40 - r] = peak[0, 5, 41 + r:41 + R] = True   # all outer taps of (5, 40), none inner
+    comp = merge(relay("selective", "peak", (80, 80)), relay("eb2_intention", "eb2", (1,)),
+                 gating(cfg, "input", (80, 80)))
+    for eb2, radius in ((False, r), (True, R)):
+        ins = {"peak": peak, "input": np.zeros_like(peak), "eb2": np.full((6, 1), eb2)}
+        gate = simulate(comp, ins, ["gate"], 6)["gate"][3]
+        box = np.zeros((80, 80), bool)
+        box[60 - radius:61 + radius, 40 - radius:41 + radius] = True
+        np.testing.assert_array_equal(gate[36:], box[36:])
+        assert gate[5, 40] == eb2
 
 
 @pytest.mark.parametrize("cls, user", [(0, 0), (1, 0), (2, 3), (3, 3)])

@@ -50,13 +50,13 @@ def test_stacked_environments_vmap_like_a_batch(native_envs):
         assert np.array_equal(np.asarray(together[k]), np.asarray(run(env)))
     assert not np.array_equal(np.asarray(together[0]), np.asarray(together[1]))
     with pytest.raises(ValueError, match="another structure"):
-        trial.stack_envs([base, _env(["relational.gate_radius=6"], backend="native")])
+        trial.stack_envs([base, _env(["relational.servo_gate_radius=0"], backend="native")])
 
 
 @pytest.fixture(scope="module")
 def envs():
     # the second point changes parameter values only (the input population's threshold), not the wiring
-    return _env(), _env(["input.neuron.vth=2"]), _env(["relational.gate_radius=6"])
+    return _env(), _env(["input.neuron.vth=2"]), _env(["relational.servo_gate_radius=0"])
 
 
 def test_env_is_a_pytree_whose_arrays_are_leaves(native_envs):
@@ -73,7 +73,7 @@ def test_env_is_a_pytree_whose_arrays_are_leaves(native_envs):
 @pytest.mark.gpu
 def test_points_of_one_structure_run_as_one_program(envs):
     """Two points that differ in values only run stacked in one program, each getting the log it gets
-    alone; a point whose wiring differs (gate radius: other kernel taps) has another structure."""
+    alone; a point whose wiring differs (the servo gate off: shorter kernels, no EB2 taps) has another structure."""
     base, vth, radius = envs
     assert trial.structure_key(base) == trial.structure_key(vth)
     assert trial.structure_key(base) != trial.structure_key(radius)

@@ -71,6 +71,41 @@ def test_resume_after_interruption_matches_uninterrupted(tmp_path):
     assert calls == [] and _same(again, full)
 
 
+def test_parallel_chunks_are_appended_in_item_order(tmp_path):
+    """On an executor the chunks run at once and finish in any order; records.csv is the serial run's."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+    first_may_finish = threading.Event()
+
+    def run(chunk):
+        if chunk[0]["trial"] == 0:
+            assert first_may_finish.wait(10)   # chunk 0 ends only once a later chunk has ended
+        else:
+            first_may_finish.set()
+        return [_result(it) for it in chunk]
+
+    serial = _sweep(tmp_path / "serial", _run_chunk())
+    with ThreadPoolExecutor(2) as pool:
+        parallel = sweep.run_sweep(run, _items(), tmp_path / "parallel", 3, False, KEY, progress=False,
+                                   meta={"config": "robot.toml", "overrides": ["sim.trials=10"]}, executor=pool)
+    assert _same(parallel, serial)
+    assert (tmp_path / "parallel" / "records.csv").read_bytes() == (tmp_path / "serial" / "records.csv").read_bytes()
+
+
+def test_a_failing_parallel_chunk_keeps_the_chunks_before_it(tmp_path):
+    """The second chunk fails: the first is on disk, the later ones (finished or not) are not written."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def run(chunk):
+        if chunk[0]["trial"] == 3:
+            raise RuntimeError("simulated crash")
+        return [_result(it) for it in chunk]
+
+    with ThreadPoolExecutor(2) as pool, pytest.raises(RuntimeError, match="simulated crash"):
+        sweep.run_sweep(run, _items(), tmp_path / "a", 3, False, KEY, progress=False, executor=pool)
+    assert [r["trial"] for r in sweep.read_records(tmp_path / "a")] == [0, 1, 2]
+
+
 def test_resume_with_other_chunk_size_and_partial_tail(tmp_path):
     out = tmp_path / "s"
     with pytest.raises(RuntimeError):

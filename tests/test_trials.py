@@ -225,3 +225,21 @@ def test_without_insertion_records_have_no_insertion_fields(env):
     log = trial.run_native(env, [0], ["usb"])
     assert not {"inserted", "insertion_time_s", "peak_force_n", "impact_force_n"} & set(trial.record(env, log, 0, "usb"))
     assert "insertion_success_rate" not in cmd.summarize([trial.record(env, log, 0, "usb") | {"target": "usb"}])
+
+
+def test_jobs_run_chunks_in_processes_with_the_serial_records(tmp_path):
+    """`--jobs 2`: two spawned processes run the two chunks; records.csv equals the `--jobs 1` run's byte for byte."""
+    from neurojax import cli
+    argv = ["trials", "--n", "2", "--chunk", "1", "--time-limit", "0.1", "--rig", "cpu", "--backend", "native",
+            "--no-energy", "--seed", "5"]
+    assert cli.main(argv + ["--out", str(tmp_path / "one")]) == 0
+    assert cli.main(argv + ["--jobs", "2", "--out", str(tmp_path / "two")]) == 0
+    assert (tmp_path / "two" / "records.csv").read_bytes() == (tmp_path / "one" / "records.csv").read_bytes()
+
+
+@pytest.mark.parametrize("extra, message", [(["--jobs", "0"], "--jobs must be at least 1"),
+                                            (["--jobs", "2", "--backend", "mjx"], "native-backend chunks")])
+def test_bad_jobs_are_refused_before_anything_is_built(tmp_path, capsys, extra, message):
+    from neurojax import cli
+    assert cli.main(["trials", "--n", "2", "--out", str(tmp_path / "x"), *extra]) == 2
+    assert message in capsys.readouterr().err and not (tmp_path / "x").exists()

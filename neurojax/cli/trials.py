@@ -14,6 +14,8 @@ def add_arguments(p) -> None:
                    help="after the first contact, search for the hole (insertion.policy: classical or spiking; both "
                         "backends; turns on insertion.enabled, the socket holes; records add inserted, "
                         "insertion_time_s, peak_force_n)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="native backend: run chunks in N processes at once (records as with 1; give each a chunk)")
     p.add_argument("--insertion-time", type=float, default=30.0, metavar="SECONDS",
                    help="with --insertion: search time after the first contact (simulated s)")
 
@@ -55,11 +57,17 @@ def config_from_args(args):
 def main(args) -> int:
     from neurojax.experiments import closed_loop as trial
     from neurojax.experiments.seeds import seed_set
-    from neurojax.experiments.trials import (build_env, chunk_runner, format_table, make_items, plots,
-                                             provenance, render_strip, summarize)
+    from neurojax.experiments.trials import (build_env, chunk_runner, format_table, make_items, pick_backend, plots,
+                                             provenance, render_strip, summarize, worker_pool)
+    from neurojax.cli import cache
     from neurojax.sweeps import store as sweep
 
     cfg = config_from_args(args)
+    if args.jobs < 1:
+        raise ValueError(f"--jobs must be at least 1, got {args.jobs}")
+    if args.jobs > 1 and pick_backend(cfg.backend) != "native":
+        raise ValueError("--jobs runs native-backend chunks in parallel processes; the mjx backend batches on one "
+                         "device: use --jobs 1 and a larger --chunk")
     prov = provenance(cfg, args.set)
     sweep.check_resumable(args.out, args.resume, prov, args.allow_provenance_change)   # before building anything
     env, info = build_env(cfg)
@@ -69,9 +77,16 @@ def main(args) -> int:
             "numerics": env.pipe.net.spec.numerics, "energy": energy is not None, **info}
     if cfg.insertion_s is not None:
         meta["insertion_time_s"] = cfg.insertion_s
-    records = sweep.run_sweep(chunk_runner(env, energy, insertion_s=cfg.insertion_s), items, args.out, chunk_size=args.chunk,
-                              resume=args.resume, key_fields=("trial",), meta=meta, provenance=prov,
-                              allow_provenance_change=args.allow_provenance_change)
+    run_chunk, pool = chunk_runner(env, energy, insertion_s=cfg.insertion_s), None
+    if args.jobs > 1:
+        pool, run_chunk = worker_pool(cfg, args.jobs, energy is not None, None if args.no_cache else str(cache.folder()))
+    try:
+        records = sweep.run_sweep(run_chunk, items, args.out, chunk_size=args.chunk, resume=args.resume,
+                                  key_fields=("trial",), meta=meta, provenance=prov,
+                                  allow_provenance_change=args.allow_provenance_change, executor=pool)
+    finally:
+        if pool is not None:
+            stop_pool(pool)
     summary = summarize(records)
     summary["seed_set"] = seed_set(it["seed"] for it in items)
     summary["success_radius_mm"] = env.arm.spec.ctrl.success_radius * 1e3
@@ -91,3 +106,10 @@ def main(args) -> int:
     return 0
 
 
+def stop_pool(pool) -> None:
+    """Shut the worker processes down; on an interrupt or error, without waiting for their chunks."""
+    import multiprocessing
+    if sys.exc_info()[0] is not None:
+        for proc in multiprocessing.active_children():
+            proc.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)

@@ -21,6 +21,7 @@ import re
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -415,7 +416,7 @@ def run_sweep(run_chunk: Callable[[list[dict]], Sequence[Mapping]], items: Seque
               out_dir: str | Path, chunk_size: int, resume: bool, key_fields: Sequence[str],
               progress: bool = True, *, meta: Mapping | None = None, unit: str = "trials",
               stream: TextIO | None = None, provenance: Mapping | None = None,
-              allow_provenance_change: bool = False) -> list[dict]:
+              allow_provenance_change: bool = False, executor: Executor | None = None) -> list[dict]:
     """Run `items` through `run_chunk` in chunks, appending each chunk's records to records.csv.
 
     Args:
@@ -436,6 +437,10 @@ def run_sweep(run_chunk: Callable[[list[dict]], Sequence[Mapping]], items: Seque
       provenance: `neurojax.experiments.provenance.collect()` of this process, stored in meta.json;
         a resume whose commit, configs or weights differ is refused unless `allow_provenance_change`
         (then this provenance is appended to meta.json's `resumed`).
+      executor: run the chunks in parallel on this `concurrent.futures.Executor` (`run_chunk` must then
+        pickle, e.g. a module-level function, for a process pool); records are still appended chunk by
+        chunk in item order, each as soon as it and every chunk before it are done, so records.csv is
+        the serial run's. Interrupted, the chunks not yet started are cancelled.
     Returns: every record in records.csv, decoded (`read_records`), in file order.
     Raises: SweepError for existing records without resume, a resume with nothing to resume,
       changed arguments or malformed records; ProvenanceError for a changed provenance; whatever
@@ -454,18 +459,23 @@ def run_sweep(run_chunk: Callable[[list[dict]], Sequence[Mapping]], items: Seque
     stream = stream or sys.stderr
     tty = bool(getattr(stream, "isatty", lambda: False)())
     done, ran, t0 = len(items) - len(todo), 0, time.monotonic()
+    chunks = [todo[start:start + chunk_size] for start in range(0, len(todo), chunk_size)]
+    pending = []
     try:
         if progress:
             _show(stream, progress_line(done, len(items), ran, 0.0, unit), tty)
-        for start in range(0, len(todo), chunk_size):
-            chunk = todo[start:start + chunk_size]
-            append_records(out / RECORDS, _chunk_records(run_chunk, chunk))
+        pending = [executor.submit(run_chunk, c) for c in chunks] if executor is not None else []
+        for i, chunk in enumerate(chunks):
+            chunk_run = (lambda _: pending[i].result()) if executor is not None else run_chunk
+            append_records(out / RECORDS, _chunk_records(chunk_run, chunk))
             done, ran = done + len(chunk), ran + len(chunk)
             if progress:
                 _show(stream, progress_line(done, len(items), ran, time.monotonic() - t0, unit), tty)
     except KeyboardInterrupt as err:
         raise KeyboardInterrupt(interrupted_line(read_records_count(out / RECORDS), len(items), out)) from err
     finally:
+        for f in pending:
+            f.cancel()
         if progress and tty:
             stream.write("\n")
             stream.flush()

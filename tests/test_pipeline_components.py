@@ -1,5 +1,6 @@
 """Each pipeline component alone, on synthetic inputs, with the parameters of configs/paper.toml."""
 import dataclasses
+import re
 
 import jax.numpy as jnp
 import numpy as np
@@ -212,6 +213,21 @@ def test_actor_points_to_the_peak_only_with_the_eb2_intention():
 def test_config_errors_name_the_key(override, message):
     with pytest.raises(ValueError, match=message.replace(".", r"\.")):
         load_config(overrides=[override])
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["relational.servo_gate_radius=13"], "relational.servo_gate_radius = 13: must be 0 (off) or above gate_radius = 13"),
+    (["relational.gate_radius=0"], "relational.servo_gate_radius = 24: must be 0 (off) or above gate_radius = 0"),
+    (["relational.gate_neuron.vth=1"], "relational.gate_neuron.vth = 1: must be 0 while servo_gate_radius is on"),
+])
+def test_values_that_must_agree_are_checked_by_the_loader(tmp_path, overrides, message):
+    """Cross-field checks name the file and key, before anything is built; turned off, the values load."""
+    from neurojax.engine.config import config_dir
+    cfg = tmp_path / "mine.toml"
+    cfg.write_text(f'extends = "{(config_dir() / "paper.toml").as_posix()}"\n')
+    with pytest.raises(ValueError, match="mine.toml: " + re.escape(message)):
+        load_config(cfg, overrides)
+    assert load_config(cfg, [*overrides, "relational.servo_gate_radius=0"]).relational.servo_gate_radius == 0
 
 
 def test_config_missing_section_is_named(tmp_path):

@@ -3,7 +3,8 @@
 A config section is a frozen dataclass. Fields may carry a range with `field(..., metadata=rng(lo, hi))`
 or a set of choices with `metadata=choices(...)`. `load(path, Schema, overrides)` raises a
 `ConfigError` naming the file, the dotted key and the allowed values for an unknown key, a missing
-value, a wrong type or an out-of-range number. A file may start with `extends = "base.toml"` (beside
+value, a wrong type or an out-of-range number; a section whose values must agree with each other defines
+`problems(self) -> {field: why}` (dotted fields reach into sub-tables), checked the same way. A file may start with `extends = "base.toml"` (beside
 it, else a shipped config) and then list only the values it changes.
 """
 from __future__ import annotations
@@ -105,7 +106,13 @@ def _build(cls: type[T], table: dict, src: str, prefix: str = "") -> T:
             kwargs[name] = _convert(table[name], hints[name], dict(f.metadata), src, key)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise ConfigError(f"{_where(src, key)}: missing value")
-    return cls(**kwargs)
+    obj = cls(**kwargs)
+    for name, why in (obj.problems() if hasattr(obj, "problems") else {}).items():
+        value = obj
+        for part in name.split("."):
+            value = getattr(value, part)
+        raise ConfigError(f"{_where(src, f'{prefix}.{name}' if prefix else name)} = {value!r}: {why}")
+    return obj
 
 
 def _parse_override(text: str) -> tuple[list[str], Any]:

@@ -24,6 +24,16 @@ class RelationalConfig:
     gate_neuron: NeuronConfig = dataclasses.field(
         default_factory=lambda: NeuronConfig(model="reset", du=4095, dv=4095, vth=0))
 
+    def problems(self) -> dict[str, str]:
+        """The servo box grows the gate's box and counts one inner hit as enough (`gating`'s taps assume vth 0)."""
+        if not self.servo_gate_radius:
+            return {}
+        if not self.gate_radius or self.servo_gate_radius <= self.gate_radius:
+            return {"servo_gate_radius": f"must be 0 (off) or above gate_radius = {self.gate_radius} (which must be > 0)"}
+        if self.gate_neuron.vth:
+            return {"gate_neuron.vth": "must be 0 while servo_gate_radius is on: a relay neuron fires on one inner hit"}
+        return {}
+
 
 def gating(cfg: RelationalConfig, source: str, shape) -> Component:
     """Select field (LIF Reset coincidence of `source` and selective spikes) -> gated field.

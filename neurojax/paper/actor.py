@@ -17,7 +17,8 @@ intention drives them, when their half's count reaches threshold; they drive +x 
 the peak. The -z region is then a band of rows: the peak need only be aligned in y to descend.
 
 With `y_source = "select"` y is centred the same way once the peak is inside that band (made as
-tall as a socket, `z_radius`, so a peak on the socket's top or bottom edge is inside): the select spikes within `y_band` rows of the servo point's row, above minus below,
+tall as a socket, `z_radius`, so a peak on the socket's top or bottom edge is inside): the select spikes
+within `y_band` rows of the servo point's row, above minus below,
 drive +y ("centre_y", only during EB2, on a step whose difference reaches threshold), and below minus
 above drive -y. Two balance neurons sum the same differences leakily over ~10 steps and inhibit -z
 while either is above threshold, so the peak in the band descends only once the socket's events

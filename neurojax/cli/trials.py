@@ -58,7 +58,7 @@ def main(args) -> int:
     from neurojax.experiments import closed_loop as trial
     from neurojax.experiments.seeds import seed_set
     from neurojax.experiments.trials import (build_env, chunk_runner, format_table, make_items, pick_backend, plots,
-                                             provenance, render_strip, summarize, worker_pool)
+                                             provenance, render_strip, summarize)
     from neurojax.cli import cache
     from neurojax.sweeps import store as sweep
 
@@ -113,3 +113,37 @@ def stop_pool(pool) -> None:
         for proc in multiprocessing.active_children():
             proc.terminate()
     pool.shutdown(wait=True, cancel_futures=True)
+
+
+_WORKER: dict = {}  # the run_chunk of this worker process (`worker_pool`)
+
+
+def _start_worker(cfg, energy: bool, cache_dir: str | None) -> None:
+    """Pool initializer: build this process's Env and chunk runner once, as the parent builds its own."""
+    from neurojax.cli import cache, determinism
+    determinism.enable()
+    if cache_dir is not None:
+        cache.enable(Path(cache_dir))
+    from neurojax.experiments import closed_loop as trial
+    from neurojax.experiments.trials import build_env, chunk_runner
+    env, _ = build_env(cfg)
+    _WORKER["run"] = chunk_runner(env, trial.make_energy_model(env.pipe.net) if energy else None,
+                                  insertion_s=cfg.insertion_s)
+
+
+def _worker_chunk(items: list[dict]) -> list[dict]:
+    return _WORKER["run"](items)
+
+
+def worker_pool(cfg, jobs: int, energy: bool, cache_dir: str | None):
+    """`jobs` processes that each run whole chunks of native trials: (executor, run_chunk) for `run_sweep`.
+
+    Each process builds and compiles its own Env (the compilation cache shares the programs); a chunk
+    runs in one process exactly as it runs alone, so the records equal a serial run's. Processes are
+    spawned, not forked, as JAX's threads do not survive a fork.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_start_worker,
+                               initargs=(cfg, energy, cache_dir))
+    return pool, _worker_chunk

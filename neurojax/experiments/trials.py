@@ -3,12 +3,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import multiprocessing
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Callable
 
 from robot.world import RIG_SECTIONS, ROBOT_SECTIONS
 
@@ -133,38 +131,6 @@ def chunk_runner(env, energy=None, perturb=None, insertion_s: float | None = Non
         with ThreadPoolExecutor(max(1, min(len(targets), os.cpu_count() or 1))) as pool:  # numpy frees the GIL
             return list(pool.map(lambda it: {**trial.record(env, log, *it, energy), **extra(*it)}, enumerate(targets)))
     return run_chunk
-
-
-_WORKER: dict = {}  # the run_chunk of this worker process (`worker_pool`)
-
-
-def _start_worker(cfg: TrialsConfig, energy: bool, cache_dir: str | None) -> None:
-    """Pool initializer: build this process's Env and chunk runner once, as the parent builds its own."""
-    from neurojax.cli import cache, determinism
-    determinism.enable()
-    if cache_dir is not None:
-        cache.enable(Path(cache_dir))
-    from neurojax.experiments import closed_loop as trial
-    env, _ = build_env(cfg)
-    _WORKER["run"] = chunk_runner(env, trial.make_energy_model(env.pipe.net) if energy else None,
-                                  insertion_s=cfg.insertion_s)
-
-
-def _worker_chunk(items: list[dict]) -> list[dict]:
-    return _WORKER["run"](items)
-
-
-def worker_pool(cfg: TrialsConfig, jobs: int, energy: bool, cache_dir: str | None
-                ) -> tuple[ProcessPoolExecutor, Callable[[list[dict]], list[dict]]]:
-    """`jobs` processes that each run whole chunks of native trials: (executor, run_chunk) for `run_sweep`.
-
-    Each process builds and compiles its own Env (the compilation cache shares the programs); a chunk
-    runs in one process exactly as it runs alone, so the records equal a serial run's. Processes are
-    spawned, not forked, as JAX's threads do not survive a fork.
-    """
-    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_start_worker,
-                               initargs=(cfg, energy, cache_dir))
-    return pool, _worker_chunk
 
 
 # summary key -> record field of each success rule: the paper's (the plug's footprint touches the

@@ -4,8 +4,9 @@ A config section is a frozen dataclass. Fields may carry a range with `field(...
 or a set of choices with `metadata=choices(...)`. `load(path, Schema, overrides)` raises a
 `ConfigError` naming the file, the dotted key and the allowed values for an unknown key, a missing
 value, a wrong type or an out-of-range number; a section whose values must agree with each other defines
-`problems(self) -> {field: why}` (dotted fields reach into sub-tables), checked the same way. A file may start with `extends = "base.toml"` (beside
-it, else a shipped config) and then list only the values it changes.
+`problems(self) -> {field: why}` (dotted fields reach into sub-tables), checked the same way. A file may
+start with `extends = "base.toml"` (beside it, else a shipped config) and then list only the values it
+changes.
 """
 from __future__ import annotations
 

@@ -79,7 +79,8 @@ def main(args) -> int:
         meta["insertion_time_s"] = cfg.insertion_s
     run_chunk, pool = chunk_runner(env, energy, insertion_s=cfg.insertion_s), None
     if args.jobs > 1:
-        pool, run_chunk = worker_pool(cfg, args.jobs, energy is not None, None if args.no_cache else str(cache.folder()))
+        cache_dir = None if args.no_cache else str(cache.folder())
+        pool, run_chunk = worker_pool(cfg, args.jobs, energy is not None, cache_dir)
     try:
         records = sweep.run_sweep(run_chunk, items, args.out, chunk_size=args.chunk, resume=args.resume,
                                   key_fields=("trial",), meta=meta, provenance=prov,

@@ -29,7 +29,8 @@ class RelationalConfig:
         if not self.servo_gate_radius:
             return {}
         if not self.gate_radius or self.servo_gate_radius <= self.gate_radius:
-            return {"servo_gate_radius": f"must be 0 (off) or above gate_radius = {self.gate_radius} (which must be > 0)"}
+            why = f"must be 0 (off) or above gate_radius = {self.gate_radius} (which must be > 0)"
+            return {"servo_gate_radius": why}
         if self.gate_neuron.vth:
             return {"gate_neuron.vth": "must be 0 while servo_gate_radius is on: a relay neuron fires on one inner hit"}
         return {}

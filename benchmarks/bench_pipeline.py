@@ -28,12 +28,13 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--numerics", default="fixed", choices=["fixed", "float"])
     ap.add_argument("--dump", default=None, help="write trial 0's spikes and v here (.npz)")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="configs/paper.toml overrides")
     args = ap.parse_args()
     ev = np.load(args.events)
     if isinstance(ev, np.lib.npyio.NpzFile):
         ev = np.unpackbits(ev["packed"], axis=-1)[..., :80].astype(bool)
     ev = jnp.asarray(ev[:args.steps])
-    cfg = load_config()
+    cfg = load_config(overrides=args.set)
     probes = ()
     if args.dump:
         pops = build_pipeline(cfg, args.numerics).net.spec.populations

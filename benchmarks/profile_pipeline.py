@@ -75,10 +75,11 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--trace", type=int, default=0, metavar="N", help="also print the N slowest XLA ops")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="configs/paper.toml overrides")
     args = ap.parse_args()
     ev = jnp.asarray(np.load(args.events)[:args.steps])
     T = ev.shape[0]
-    cfg = load_config()
+    cfg = load_config(overrides=args.set)
     pipe = build_pipeline(cfg)
     net, pops = pipe.net, pipe.net.spec.populations
     user = jnp.broadcast_to(jnp.asarray(pipe.user_input("ethernet")), (T, 4))

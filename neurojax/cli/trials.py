@@ -1,6 +1,7 @@
 """`neurojax trials`: closed-loop robot trials (search, then visual servoing to contact), swept and summarised."""
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -77,17 +78,14 @@ def main(args) -> int:
             "numerics": env.pipe.net.spec.numerics, "energy": energy is not None, **info}
     if cfg.insertion_s is not None:
         meta["insertion_time_s"] = cfg.insertion_s
-    run_chunk, pool = chunk_runner(env, energy, insertion_s=cfg.insertion_s), None
     if args.jobs > 1:
-        cache_dir = None if args.no_cache else str(cache.folder())
-        pool, run_chunk = worker_pool(cfg, args.jobs, energy is not None, cache_dir)
-    try:
+        runner = worker_pool(cfg, args.jobs, energy is not None, None if args.no_cache else str(cache.folder()))
+    else:
+        runner = contextlib.nullcontext((None, chunk_runner(env, energy, insertion_s=cfg.insertion_s)))
+    with runner as (pool, run_chunk):
         records = sweep.run_sweep(run_chunk, items, args.out, chunk_size=args.chunk, resume=args.resume,
                                   key_fields=("trial",), meta=meta, provenance=prov,
                                   allow_provenance_change=args.allow_provenance_change, executor=pool)
-    finally:
-        if pool is not None:
-            stop_pool(pool)
     summary = summarize(records)
     summary["seed_set"] = seed_set(it["seed"] for it in items)
     summary["success_radius_mm"] = env.arm.spec.ctrl.success_radius * 1e3
@@ -105,15 +103,6 @@ def main(args) -> int:
     print("wrote " + ", ".join(str(p) for p in [args.out / "records.csv", args.out / "summary.json", *written]),
           file=sys.stderr)
     return 0
-
-
-def stop_pool(pool) -> None:
-    """Shut the worker processes down; on an interrupt or error, without waiting for their chunks."""
-    import multiprocessing
-    if sys.exc_info()[0] is not None:
-        for proc in multiprocessing.active_children():
-            proc.terminate()
-    pool.shutdown(wait=True, cancel_futures=True)
 
 
 _WORKER: dict = {}  # the run_chunk of this worker process (`worker_pool`)
@@ -136,15 +125,24 @@ def _worker_chunk(items: list[dict]) -> list[dict]:
     return _WORKER["run"](items)
 
 
+@contextlib.contextmanager
 def worker_pool(cfg, jobs: int, energy: bool, cache_dir: str | None):
-    """`jobs` processes that each run whole chunks of native trials: (executor, run_chunk) for `run_sweep`.
+    """`jobs` processes that each run whole chunks of native trials: yields (executor, run_chunk) for `run_sweep`.
 
     Each process builds and compiles its own Env (the compilation cache shares the programs); a chunk
     runs in one process exactly as it runs alone, so the records equal a serial run's. Processes are
-    spawned, not forked, as JAX's threads do not survive a fork.
+    spawned, not forked, as JAX's threads do not survive a fork. On an interrupt or error the workers
+    are terminated rather than waited for.
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
     pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_start_worker,
                                initargs=(cfg, energy, cache_dir))
-    return pool, _worker_chunk
+    try:
+        yield pool, _worker_chunk
+    except BaseException:
+        for proc in multiprocessing.active_children():
+            proc.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)

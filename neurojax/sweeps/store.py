@@ -359,8 +359,9 @@ def _merge(item: Mapping, record: Mapping, index: int) -> dict:
     return {**item, **record}
 
 
-def _chunk_records(run_chunk: Callable, chunk: list[dict]) -> list[dict]:
-    records = list(run_chunk(chunk))
+def _chunk_records(chunk: list[dict], records: Sequence[Mapping]) -> list[dict]:
+    """The stored records of a chunk, given what `run_chunk` returned for it."""
+    records = list(records)
     if len(records) != len(chunk):
         raise SweepError(f"run_chunk returned {len(records)} records for a chunk of {len(chunk)} items")
     return [_merge(it, rec, i) for i, (it, rec) in enumerate(zip(chunk, records))]
@@ -466,8 +467,8 @@ def run_sweep(run_chunk: Callable[[list[dict]], Sequence[Mapping]], items: Seque
             _show(stream, progress_line(done, len(items), ran, 0.0, unit), tty)
         pending = [executor.submit(run_chunk, c) for c in chunks] if executor is not None else []
         for i, chunk in enumerate(chunks):
-            chunk_run = (lambda _: pending[i].result()) if executor is not None else run_chunk
-            append_records(out / RECORDS, _chunk_records(chunk_run, chunk))
+            result = pending[i].result() if executor is not None else run_chunk(chunk)
+            append_records(out / RECORDS, _chunk_records(chunk, result))
             done, ran = done + len(chunk), ran + len(chunk)
             if progress:
                 _show(stream, progress_line(done, len(items), ran, time.monotonic() - t0, unit), tty)
